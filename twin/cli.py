@@ -1,0 +1,187 @@
+"""``cranetwin`` command line: run, render, metrics.
+
+User errors end in one line on stderr and exit code 2; a diverged run also exits 2 and says
+where its (closed, readable) log is.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import click
+from pydantic import ValidationError
+
+import twin  # noqa: F401  (sets MUJOCO_GL before dm_control loads)
+from controllers import ControllerConfigError
+from controllers import make as make_controller
+from controllers import names as controller_names
+from twin import config as config_mod
+from twin import crane, metrics
+from twin.errors import DivergenceError, UserError
+from twin.mcap_log import read_log
+from twin.runner import run_episode, stderr_progress
+from twin.video import DEFAULT_FPS, check_video_path, config_from_run, render_states
+from twin.wind import Wind
+
+EXIT_USER_ERROR = 2
+
+
+def _load_gains(path: Path | None) -> dict:
+    if path is None:
+        return {}
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such gains file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: not valid TOML ({exc})") from None
+    return data
+
+
+def _video_progress(label: str):
+    tty = sys.stderr.isatty()
+
+    def show(done: int, total: int) -> None:
+        if tty and (done % 10 == 0 or done == total):
+            sys.stderr.write(f"\r{label} frame {done}/{total}")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    return show
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def cli() -> None:
+    """MuJoCo digital twin of an automated transfer crane (Suh et al.)."""
+
+
+@cli.command()
+@click.option("--task", default="transfer", show_default=True,
+              help=f"one of: {', '.join(crane.task_names())}")
+@click.option("--controller", "controller_name", default="pid", show_default=True,
+              help=f"one of: {', '.join(controller_names())}")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="LOG.mcap")
+@click.option("--video", type=click.Path(path_type=Path), help="also render an MP4 of the run")
+@click.option("--preset", "preset_name", default="paper", show_default=True,
+              help=f"one of: {', '.join(config_mod.PRESETS)}")
+@click.option("--config", "config_path", type=click.Path(path_type=Path),
+              help="TOML file overriding preset fields (see docs/model.md)")
+@click.option("--gains", "gains_path", type=click.Path(path_type=Path),
+              help="TOML file of controller gains")
+@click.option("--point-mass", is_flag=True, help="Sec. 2 assumptions: point load, massless rope")
+@click.option("--time-limit", type=float, help="episode length [s] (task default otherwise)")
+@click.option("--metrics", "metrics_path", type=click.Path(path_type=Path),
+              help="also write the metrics as JSON here")
+@click.option("--wind-p", type=float, help="Eq. 21 wind magnitude p [N] (transfer_wind)")
+@click.option("--wind-omega", type=float, help="Eq. 21 fundamental frequency [rad/s] (transfer_wind)")
+@click.option("--overwrite", is_flag=True, help="replace existing output files")
+def run(task, controller_name, seed, output, video, preset_name, config_path, gains_path,
+        point_mass, time_limit, metrics_path, wind_p, wind_omega, overwrite) -> None:
+    """Run one closed-loop episode, log it to MCAP, print its metrics."""
+    if task not in crane.task_names():
+        raise UserError(f"--task: unknown task '{task}'; choose one of: {', '.join(crane.task_names())}")
+    task_kwargs = {}
+    if wind_p is not None or wind_omega is not None:
+        if task != "transfer_wind":
+            raise UserError(f"--wind-p/--wind-omega: task '{task}' has no wind; use transfer_wind")
+        try:
+            task_kwargs["wind"] = Wind(**{k: v for k, v in (("p", wind_p), ("omega", wind_omega))
+                                         if v is not None})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise UserError(f"--wind-{err['loc'][0]}: {err['msg']} (got {err['input']})") from None
+    cfg = config_mod.load(config_path, base=preset_name)
+    if point_mass:
+        cfg = cfg.with_overrides(point_mass=True)
+    if time_limit is not None and not time_limit > 0:
+        raise UserError(f"--time-limit: must be > 0 s, got {time_limit}")
+    if video is not None:
+        check_video_path(video, overwrite)
+    if metrics_path is not None and metrics_path.exists() and not overwrite:
+        raise UserError(f"{metrics_path}: exists; pass --overwrite or choose another --metrics")
+    try:
+        controller = make_controller(controller_name, _load_gains(gains_path))
+    except ControllerConfigError as exc:
+        where = f"{gains_path}: " if gains_path else ""
+        raise UserError(f"{where}{exc}") from None
+    result = run_episode(task, controller, cfg, seed, output, overwrite=overwrite,
+                         time_limit=time_limit, progress=stderr_progress(f"{task}/{controller_name}"),
+                         task_kwargs=task_kwargs)
+    click.echo(f"log: {result.path} ({result.steps} control steps, {result.sim_time:.2f} s simulated "
+               f"in {result.wall_time:.2f} s)")
+    log = read_log(output)
+    m = metrics.from_log(log)
+    click.echo(metrics.markdown_table(m))
+    if metrics_path is not None:
+        metrics_path.parent.mkdir(parents=True, exist_ok=True)
+        metrics_path.write_text(json.dumps(m, indent=2) + "\n")
+    if video is not None:
+        frames = render_states(config_from_run(log.run), log.topic("/crane/state"), video,
+                               overwrite=overwrite, progress=_video_progress("video"))
+        click.echo(f"video: {video} ({frames} frames at {DEFAULT_FPS} fps)")
+
+
+@cli.command()
+@click.argument("log_path", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="run.mp4")
+@click.option("--fps", default=DEFAULT_FPS, show_default=True, type=click.IntRange(1, 120))
+@click.option("--width", default=640, show_default=True, type=click.IntRange(16, 1280))
+@click.option("--height", default=480, show_default=True, type=click.IntRange(16, 720))
+@click.option("--camera", default="side", show_default=True, type=click.Choice(["side", "follow"]))
+@click.option("--overwrite", is_flag=True)
+def render(log_path, output, fps, width, height, camera, overwrite) -> None:
+    """Render an MP4 from an MCAP log by replaying its logged state into the model."""
+    check_video_path(output, overwrite)
+    log = read_log(log_path, topics={"/crane/state"})
+    states = [s for s in log.topic("/crane/state") if all(v == v for v in s.values())]
+    if not states:
+        raise UserError(f"{log_path}: no finite /crane/state messages to render")
+    frames = render_states(config_from_run(log.run), states, output, fps=fps,
+                           size=(width, height), camera=camera, overwrite=overwrite,
+                           progress=_video_progress("render"))
+    note = " (log was cut short; rendered what it holds)" if log.truncated else ""
+    click.echo(f"video: {output} ({frames} frames at {fps} fps){note}")
+
+
+@cli.command("metrics")
+@click.argument("log_path", type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="print JSON instead of a table")
+def metrics_cmd(log_path, as_json) -> None:
+    """Table 4-7 measures of a logged run (definitions: docs/metrics.md)."""
+    log = read_log(log_path, topics={"/crane/state", "/crane/reference"})
+    m = metrics.from_log(log)
+    click.echo(json.dumps(m, indent=2) if as_json else metrics.markdown_table(m))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: turns user errors into one line and exit code 2."""
+    try:
+        cli.main(args=argv, prog_name="cranetwin", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.ClickException as exc:
+        click.echo(f"cranetwin: error: {exc.format_message()}", err=True)
+        return EXIT_USER_ERROR
+    except click.exceptions.Abort:
+        click.echo("cranetwin: aborted", err=True)
+        return 130
+    except (UserError, ControllerConfigError) as exc:
+        click.echo(f"cranetwin: error: {exc}", err=True)
+        return EXIT_USER_ERROR
+    except DivergenceError as exc:
+        kept = f"; the log up to that step is kept in {exc.log_path}" if exc.log_path else ""
+        click.echo(f"cranetwin: error: run diverged at t={exc.time:.3f} s: {exc}{kept}", err=True)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        click.echo("cranetwin: interrupted; the log so far is closed and readable", err=True)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
