@@ -37,7 +37,7 @@ def _messages(path):
 @pytest.fixture(scope="module")
 def wind_log(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wind")
-    code, out = _run(tmp, "wind", "--time-limit", "4", task="transfer_wind")
+    code, out = _run(tmp, "wind", "--time-limit", "4", "--wind-p", "0.05", task="transfer_wind")
     assert code == 0
     return out
 
@@ -65,6 +65,7 @@ def test_every_topic_and_the_metadata_record(wind_log):
     assert RUN_KEYS <= set(run)
     assert run["m"] == 15.0 and run["task"] == "transfer_wind" and run["seed"] == 3
     assert run["versions"]["mujoco"] == "4.0.1"
+    assert run["wind"]["p"] == 0.05 and run["wind"]["omega"] == 1.0
     assert meta["cranetwin.status"]["status"] == "complete"
 
 
@@ -135,3 +136,53 @@ def test_killed_run_leaves_a_readable_log(tmp_path):
     assert len(states) > 500
     ts = [s["t"] for s in states]
     assert ts == sorted(ts)
+
+
+class _NanAfter:
+    """A controller that goes bad mid-run, as a buggy plug-in would."""
+
+    name = "nan-after"
+
+    def __init__(self, steps):
+        self.steps, self.reference = steps, {}
+        from controllers.pid import HandTunedPid
+
+        self.inner = HandTunedPid()
+
+    def config(self):
+        return {"steps": self.steps}
+
+    def reset(self, observation, plant):
+        self.inner.reset(observation, plant)
+
+    def __call__(self, observation):
+        out = self.inner(observation)
+        self.reference = self.inner.reference
+        self.steps -= 1
+        return out * float("nan") if self.steps < 0 else out
+
+
+def test_nan_command_stops_the_run_and_keeps_the_log(tmp_path):
+    from twin.config import preset
+    from twin.errors import DivergenceError
+    from twin.runner import run_episode
+
+    out = tmp_path / "nan.mcap"
+    with pytest.raises(DivergenceError, match="finite") as err:
+        run_episode("transfer", _NanAfter(120), preset("paper"), 0, out)
+    assert err.value.log_path == out
+    log = read_log(out)
+    assert log.status == "diverged" and len(log.topic("/crane/state")) == 121
+    assert all(v == v for s in log.topic("/crane/state") for v in s.values())  # no NaN logged
+
+
+def test_state_checks_catch_nan_and_runaway():
+    from twin.config import preset
+    from twin.runner import _check_state
+
+    cfg = preset("paper")
+    calm = [1.0, 1.0, 0.27, 1.0, 0.01, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
+    assert _check_state(calm, cfg) is None
+    assert "NaN" in _check_state([*calm[:4], float("nan"), *calm[5:]], cfg)
+    assert "runaway" in _check_state([*calm[:4], 1.2, *calm[5:]], cfg)  # 69 deg
+    assert "runaway" in _check_state([*calm[:6], 9.0, *calm[7:]], cfg)  # 9 m/s

@@ -95,7 +95,7 @@ def test_wind_is_eq_21():
     expected = 2.0 * (3 * math.sin(0.5 * t) + 7 * math.sin(1.0 * t) + 5 * math.sin(1.5 * t)
                       + 4 * math.sin(2.0 * t))
     assert w.force(t) == pytest.approx((expected, 0.0, 0.0))
-    assert Wind(direction=(0.0, 2.0)).force(0.4)[1] == pytest.approx(wind_force(0.4, 0.05, 1.0))
+    assert Wind(direction=(0.0, 2.0)).force(0.4)[1] == pytest.approx(wind_force(0.4, 0.005, 1.0))
 
 
 def test_unknown_task_is_a_user_error():

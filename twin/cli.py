@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 import click
@@ -30,15 +29,7 @@ EXIT_USER_ERROR = 2
 
 
 def _load_gains(path: Path | None) -> dict:
-    if path is None:
-        return {}
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such gains file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{path}: not valid TOML ({exc})") from None
-    return data
+    return {} if path is None else config_mod.read_toml(path, "gains")
 
 
 def _video_progress(label: str):

@@ -176,13 +176,7 @@ class CraneConfig(_Section):
 
     def with_overrides(self, **sections: dict[str, Any]) -> "CraneConfig":
         """A copy with some fields replaced, validated again (``container={"mass": 15}``)."""
-        data = self.model_dump()
-        for key, value in sections.items():
-            if isinstance(value, dict):
-                data[key] = {**data[key], **value}
-            else:
-                data[key] = value
-        return CraneConfig.model_validate(data)
+        return CraneConfig.model_validate(_merged(self.model_dump(), sections))
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -226,22 +220,33 @@ def validate(data: dict[str, Any], source: str = "config") -> CraneConfig:
         raise UserError(f"{source}: {_first_error(exc)}") from None
 
 
+def read_toml(path: str | Path, kind: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed ``kind`` file is a UserError."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such {kind} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read {kind} file ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _merged(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` laid over it, one level of sections deep."""
+    out = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = {**out[key], **value}
+        else:
+            out[key] = value
+    return out
+
+
 def load(path: str | Path | None = None, base: str = "paper") -> CraneConfig:
     """Load a TOML file over a preset. ``None`` gives the preset itself."""
     cfg = preset(base)
     if path is None:
         return cfg
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such config file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UserError(f"{path}: not valid TOML ({exc})") from None
-    merged = cfg.model_dump()
-    for key, value in data.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = {**merged[key], **value}
-        else:
-            merged[key] = value
-    return validate(merged, str(path))
+    return validate(_merged(cfg.model_dump(), read_toml(path, "config")), str(path))

@@ -46,8 +46,9 @@ def settling_time(t: np.ndarray, error: np.ndarray, band: float) -> float | None
     return float(t[last + 1] - t[0])
 
 
-def _range(values: np.ndarray) -> list[float]:
-    return [float(values.min()), float(values.max())] if len(values) else [math.nan, math.nan]
+def _range(values: np.ndarray) -> list[float] | None:
+    """[min, max], or None for an empty selection (e.g. "after settling" of an unsettled run)."""
+    return [float(values.min()), float(values.max())] if len(values) else None
 
 
 def transfer_metrics(
@@ -124,7 +125,7 @@ def from_log(log: LogContents, **kwargs: Any) -> dict[str, Any]:
 
 def _fmt(v: Any) -> str:
     if v is None:
-        return "not settled"
+        return "not settled"  # every None in the table follows from a move that never settled
     if isinstance(v, list):
         return " ~ ".join(_fmt(x) for x in v)
     if isinstance(v, float):
