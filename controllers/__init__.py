@@ -6,10 +6,37 @@ from typing import Any, Callable, Mapping
 
 from controllers.base import Controller, ControllerConfigError, PlantInfo
 from controllers.pid import HandTunedPid, PidGains
+from controllers.pid2dof import TwoDofGains, TwoDofPid
+from controllers.lqr import DEFAULT_WEIGHTS, LqrTransfer
+from controllers.shaping import ShapedTransfer
+
+
+def _two_dof(cfg: Mapping[str, Any]) -> TwoDofPid:
+    cfg = dict(cfg)
+    reference = cfg.pop("reference", "step")
+    return TwoDofPid(TwoDofGains.from_mapping(cfg, "pid gains"), reference=reference)
+
 
 _FACTORIES: dict[str, Callable[[Mapping[str, Any]], Controller]] = {
-    "pid": lambda cfg: HandTunedPid(PidGains.from_mapping(cfg, "pid gains")),
+    "pid": _two_dof,
+    "sway-pid": lambda cfg: HandTunedPid(PidGains.from_mapping(cfg, "sway-pid gains")),
+    "zv": lambda cfg: ShapedTransfer("zv", **_floats(cfg, ("kp", "kd", "zeta"), "zv gains")),
+    "zvd": lambda cfg: ShapedTransfer("zvd", **_floats(cfg, ("kp", "kd", "zeta"), "zvd gains")),
+    "lqr": lambda cfg: LqrTransfer(
+        reference=dict(cfg).pop("reference", "zv"),
+        **_floats({k: v for k, v in cfg.items() if k != "reference"}, tuple(DEFAULT_WEIGHTS),
+                  "lqr gains")),
 }
+
+
+def _floats(cfg: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> dict[str, float]:
+    unknown = sorted(set(cfg) - set(allowed))
+    if unknown:
+        raise ControllerConfigError(f"{where}: unknown field '{unknown[0]}'; known: {', '.join(allowed)}")
+    try:
+        return {k: float(v) for k, v in cfg.items()}
+    except (TypeError, ValueError):
+        raise ControllerConfigError(f"{where}: every field must be a number") from None
 
 
 def names() -> list[str]:

@@ -7,7 +7,7 @@ Controllers never import the twin. What they may know of the plant arrives as a
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any, Mapping, Protocol
 
 import numpy as np
@@ -22,7 +22,10 @@ class PlantInfo:
     """Nominal plant numbers a controller may use, SI units.
 
     ``M_x .. g`` are the lumped parameters of Eqs. 4-12; ``f_*_max`` the actuator saturation;
-    ``v_max, a_max`` the travel (x) speed and acceleration limits, ``hoist_*`` those of l.
+    ``v_max, a_max`` the travel (x) speed and acceleration limits, ``hoist_*`` those of l;
+    ``load_com_offset`` [m] how far the load's centre hangs below the rope end and
+    ``load_inertia`` [kg m^2] its inertia about that centre for the theta_x swing (0 and 0 for
+    the point mass).
     """
 
     M_x: float
@@ -41,10 +44,22 @@ class PlantInfo:
     hoist_v_max: float
     hoist_a_max: float
     control_period: float
+    load_com_offset: float = 0.0
+    load_inertia: float = 0.0
+
+    def pendulum_length(self, l: float) -> float:
+        """Equivalent simple-pendulum length [m] of the load on rope ``l`` [m].
+
+        With the pivot's motion prescribed, the swing frequency is sqrt(g / L) with
+        L = (m c^2 + I) / (m c), c = l + load_com_offset and I the load's inertia about its
+        centre for the swing axis. A point load gives L = l.
+        """
+        c = l + self.load_com_offset
+        return (self.m * c * c + self.load_inertia) / (self.m * c)
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> "PlantInfo":
-        names = [f.name for f in fields(cls)]
+        names = [f.name for f in fields(cls) if f.name in data or f.default is MISSING]
         missing = [n for n in names if n not in data]
         if missing:
             raise ControllerConfigError(f"plant info lacks {', '.join(missing)}")
@@ -60,6 +75,9 @@ class Controller(Protocol):
     ``reset`` is called once with the first observation; ``__call__`` once per control period
     with the observation dict of :mod:`twin.crane` and returns ``(f_x, f_y, f_l)`` [N].
     ``reference`` is what it tracked at the last call (logged to ``/crane/reference``).
+
+    Optional: ``extra_topics`` (topic -> JSON schema) and ``extra_messages()`` (topic ->
+    payload, called after each step) let a controller log its own channels, e.g. tuned gains.
     """
 
     name: str

@@ -52,9 +52,9 @@ class PidGains:
 
 
 class HandTunedPid:
-    """Baseline PID (name ``pid``) tracking trapezoidal references; see the module docstring."""
+    """Baseline PID (name ``sway-pid``) tracking trapezoidal references; see the module docstring."""
 
-    name = "pid"
+    name = "sway-pid"
 
     def __init__(self, gains: PidGains | None = None):
         self.gains = gains or PidGains()

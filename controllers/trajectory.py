@@ -46,6 +46,15 @@ class Trapezoid:
     def duration(self) -> float:
         return min_transfer_time(self.end - self.start, self.v_max, self.a_max)
 
+    def breakpoints(self) -> list[float]:
+        """Times [s] where the acceleration jumps."""
+        dist = abs(self.end - self.start)
+        if dist == 0:
+            return []
+        v = min(self.v_max, math.sqrt(dist * self.a_max))
+        t_acc, T = v / self.a_max, self.duration
+        return [self.t0, self.t0 + t_acc, self.t0 + T - t_acc, self.t0 + T]
+
     def sample(self, t: float) -> tuple[float, float, float]:
         d = self.end - self.start
         sign = 1.0 if d >= 0 else -1.0

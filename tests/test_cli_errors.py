@@ -49,10 +49,18 @@ def test_unknown_task_and_controller(tmp_path, capsys):
 
 
 def test_bad_gains_files(tmp_path, capsys):
-    nan = _toml(tmp_path, "kp = nan\n", "nan.toml")
-    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", nan], nan, "kp", "finite")
-    typo = _toml(tmp_path, "kpp = 3.0\n", "typo.toml")
-    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", typo], "kpp")
+    nan = _toml(tmp_path, "[position]\nkp = nan\n", "nan.toml")
+    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", nan], nan, "position.kp",
+           "finite")
+    typo = _toml(tmp_path, "[position]\nkpp = 3.0\n", "typo.toml")
+    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", typo], "position.kpp")
+    loop = _toml(tmp_path, "[speed]\nkp = 3.0\n", "loop.toml")
+    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", loop], "speed")
+    weight = _toml(tmp_path, "[angle]\nalpha = 1.5\n", "weight.toml")
+    _fails(capsys, ["run", "-o", str(tmp_path / "a.mcap"), "--gains", weight], "angle.alpha")
+    flat = _toml(tmp_path, "kpp = 3.0\n", "flat.toml")
+    _fails(capsys, ["run", "--controller", "sway-pid", "-o", str(tmp_path / "a.mcap"),
+                    "--gains", flat], "kpp")
 
 
 def test_unwritable_and_bad_outputs(tmp_path, capsys):

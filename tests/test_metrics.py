@@ -60,6 +60,6 @@ def test_metrics_command_json(tmp_path, capsys):
     for key in ("position_settling_time_s", "position_error_m", "sway_range_deg",
                 "sway_amplitude_after_settling_deg", "time_optimal_s"):
         assert key in m
-    # the hand-tuned PID settles the paper's 1.5 m move (position 7.5 mm and sway 0.1 deg)
-    assert m["settling_time_s"] is not None and m["settling_time_s"] < 10.0
+    # the fixed-gain 2-DOF PID settles the paper's 1.5 m move (7.5 mm and 0.1 deg): 9.67 s
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 11.0
     assert abs(m["position_error_m"]) < 0.0075

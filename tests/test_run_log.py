@@ -101,7 +101,7 @@ def test_refuses_to_overwrite_unless_told(tmp_path, capsys):
 
 def test_runaway_is_reported_and_the_log_kept(tmp_path, capsys):
     gains = tmp_path / "bad_gains.toml"
-    gains.write_text("kp = -3000.0\nkd = 0.0\n")  # positive feedback: the gantry runs away
+    gains.write_text("[position]\nkp = -3000.0\nkd = 0.0\n")  # positive feedback: runs away
     code, out = _run(tmp_path, "runaway", "--gains", str(gains))
     err = capsys.readouterr().err
     assert code == 2

@@ -69,17 +69,23 @@ class RunLog:
         self._writer.start(profile="", library="cranetwin")
         self._channels: dict[str, int] = {}
         for topic, schema in TOPICS.items():
-            sid = self._writer.register_schema(
-                name=schema["title"], encoding="jsonschema", data=schemas.encoded(schema)
-            )
-            self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=sid
-            )
+            self.add_topic(topic, schema)
         self._sequence = 0
         self._last_flush_sim = 0.0
         self._last_flush_wall = time.monotonic()
         self._closed = False
         self.messages = 0
+
+    def add_topic(self, topic: str, schema: dict[str, Any]) -> None:
+        """Register a JSON channel; ``schema`` is a JSON schema with a ``title``."""
+        if topic in self._channels:
+            raise ValueError(f"topic {topic} is registered twice")
+        sid = self._writer.register_schema(
+            name=schema["title"], encoding="jsonschema", data=schemas.encoded(schema)
+        )
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic, message_encoding="json", schema_id=sid
+        )
 
     def write(self, topic: str, t: float, payload: dict[str, Any]) -> None:
         """Log a JSON-serialisable payload at simulated time ``t`` [s]."""

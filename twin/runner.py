@@ -36,7 +36,11 @@ RUNAWAY_SPEED_FACTOR = 10.0
 def plant_info(cfg: CraneConfig) -> PlantInfo:
     """The plain numbers a controller may know, from the effective config."""
     lim = cfg.limits
+    sx, _, sz = cfg.container.size
+    box = not cfg.point_mass
     return PlantInfo(
+        load_com_offset=sz / 2 if box else 0.0,
+        load_inertia=cfg.container.mass * (sx**2 + sz**2) / 12 if box else 0.0,
         **cfg.paper_parameters(),
         f_x_max=lim.f_x, f_y_max=lim.f_y, f_l_max=lim.f_l,
         v_max=lim.v_max, a_max=lim.a_max,
@@ -173,6 +177,9 @@ def run_episode(
         log.write("/scene", 0.0, rig_scene(0.0, eff_cfg))
         step_log = _StepLogger(log, physics, rope_every)
         step_log.state(timestep.observation)
+        extra = getattr(controller, "extra_topics", {})
+        for topic, schema in extra.items():
+            log.add_topic(topic, schema)
         try:
             while not timestep.last():
                 t_cmd = float(physics.data.time)
@@ -187,6 +194,9 @@ def run_episode(
                     raise DivergenceError(f"MuJoCo reported an unstable state: {exc}", t_cmd) from None
                 steps += 1
                 state = step_log.step(t_cmd, controller.reference, steps, timestep.observation)
+                if extra:
+                    for topic, payload in controller.extra_messages().items():
+                        log.write(topic, t_cmd, {"t": t_cmd, **payload})
                 problem = _check_state(state, eff_cfg)
                 if problem:
                     raise DivergenceError(problem, state[0])
