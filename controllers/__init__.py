@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from controllers.base import Controller, ControllerConfigError, PlantInfo
@@ -17,11 +18,31 @@ def _two_dof(cfg: Mapping[str, Any]) -> TwoDofPid:
     return TwoDofPid(TwoDofGains.from_mapping(cfg, "pid gains"), reference=reference)
 
 
+#: Weights `cranetwin train` writes and NNP-PID loads unless told otherwise.
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "models" / "nn"
+
+
+def _nnp_pid(cfg: Mapping[str, Any]) -> Controller:
+    from controllers.nnp_pid import NnpPid  # torch loads only when this controller is used
+
+    cfg = dict(cfg)
+    allowed = {"predictor", "tuner", "lr", "momentum", "learn", "seed"}
+    unknown = sorted(set(cfg) - allowed)
+    if unknown:
+        raise ControllerConfigError(f"nnp-pid config: unknown field '{unknown[0]}'; known: "
+                                    f"{', '.join(sorted(allowed))}")
+    # No tuner weights by default: the tuner then starts exactly as the fixed-gain PID (its
+    # output layer is zero), which measured better than starting from pretrained weights.
+    tuner = cfg.pop("tuner", None)
+    return NnpPid(cfg.pop("predictor", WEIGHTS_DIR / "predictor.pt"), tuner or None, **cfg)
+
+
 _FACTORIES: dict[str, Callable[[Mapping[str, Any]], Controller]] = {
     "pid": _two_dof,
     "sway-pid": lambda cfg: HandTunedPid(PidGains.from_mapping(cfg, "sway-pid gains")),
     "zv": lambda cfg: ShapedTransfer("zv", **_floats(cfg, ("kp", "kd", "zeta"), "zv gains")),
     "zvd": lambda cfg: ShapedTransfer("zvd", **_floats(cfg, ("kp", "kd", "zeta"), "zvd gains")),
+    "nnp-pid": _nnp_pid,
     "lqr": lambda cfg: LqrTransfer(
         reference=dict(cfg).pop("reference", "zv"),
         **_floats({k: v for k, v in cfg.items() if k != "reference"}, tuple(DEFAULT_WEIGHTS),

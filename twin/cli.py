@@ -14,7 +14,7 @@ import click
 from pydantic import ValidationError
 
 import twin  # noqa: F401  (sets MUJOCO_GL before dm_control loads)
-from controllers import ControllerConfigError
+from controllers import WEIGHTS_DIR, ControllerConfigError
 from controllers import make as make_controller
 from controllers import names as controller_names
 from twin import config as config_mod
@@ -147,6 +147,52 @@ def metrics_cmd(log_path, as_json) -> None:
     log = read_log(log_path, topics={"/crane/state", "/crane/reference"})
     m = metrics.from_log(log)
     click.echo(json.dumps(m, indent=2) if as_json else metrics.markdown_table(m))
+
+
+@cli.command()
+@click.option("-o", "--output", "out_dir", default="compare", show_default=True,
+              type=click.Path(path_type=Path), help="folder for tables, plots and logs")
+@click.option("--controller", "names", multiple=True,
+              help="controllers to compare (repeatable; default: pid nnp-pid zv zvd lqr)")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--json", "as_json", is_flag=True, help="print the results as JSON")
+@click.option("--overwrite", is_flag=True, help="replace an earlier comparison in the folder")
+def compare(out_dir, names, seed, as_json, overwrite) -> None:
+    """Every controller on the paper's Tables 4-7 scenarios, beside the paper's numbers."""
+    from twin.compare import CONTROLLERS, markdown, run_all
+
+    names = tuple(names) or CONTROLLERS
+    results = run_all(out_dir, names, seed, overwrite,
+                      log=lambda line: click.echo(line, err=True))
+    click.echo(json.dumps(results, indent=2) if as_json else markdown(results, names))
+    click.echo(f"wrote {out_dir}/results.md, results.json, <scenario>/<controller>.mcap and "
+               f"<scenario>/response.png in {results['wall_s']} s", err=True)
+
+
+@cli.command()
+@click.option("-o", "--output", "out_dir", default=str(WEIGHTS_DIR), show_default=True,
+              type=click.Path(path_type=Path), help="folder for predictor.pt and its report")
+@click.option("--preset", "preset_name", default="paper", show_default=True)
+@click.option("--config", "config_path", type=click.Path(path_type=Path))
+@click.option("--samples", default=10_000, show_default=True, type=int)
+@click.option("--epochs", default=50, show_default=True, type=int)
+@click.option("--tuner-episodes", default=0, show_default=True, type=int,
+              help="also pretrain the auto-tuner online for this many episodes (tuner.pt)")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--overwrite", is_flag=True)
+def train(out_dir, preset_name, config_path, samples, epochs, tuner_episodes, seed, overwrite) -> None:
+    """Train the NN predictor on twin data (Sec. 6.2) and report held-out test error."""
+    from twin.training import train as run_training
+
+    cfg = config_mod.load(config_path, base=preset_name)
+    report = run_training(cfg, out_dir, samples=samples, epochs=epochs,
+                          tuner_episodes=tuner_episodes, seed=seed, overwrite=overwrite,
+                          log=lambda line: click.echo(line, err=True))
+    for name, m in report["models"].items():
+        click.echo(f"{name} model: test MSE {m['test_mse']:.3e} ({m['units']})^2 "
+                   f"(zero-order hold {m['zoh_baseline_mse']:.3e}, {m['improvement_over_zoh']:.0f}x better) "
+                   f"on {report['test_samples']} held-out samples")
+    click.echo(f"weights: {out_dir}/predictor.pt, report: {out_dir}/train_report.json")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,6 +16,9 @@ Action: (f_x, f_y, f_l) [N], generalised forces of Eqs. 8-10, bounded by the con
 limits (MuJoCo clips to ``ctrlrange``); positive ``f_l`` pays the rope out, so holding the load
 takes ``f_l = -m g``.
 
+Sensor noise (``sensor_noise=(position_std_m, angle_std_rad)``) is added to ``position`` and
+``sway`` only; rewards, logs and metrics use the true state.
+
 Reward in [0, 1]: the product of a position term (1 inside 5 mm of the target, falling off over
 0.5 m) and a sway term (1 inside 0.1 deg, falling off over 5 deg), both by
 ``dm_control.utils.rewards.tolerance``.
@@ -131,6 +134,7 @@ class CraneTask(base.Task):
         target: tuple[float, float, float],
         initial_sway_deg: tuple[float, float] = (0.0, 0.0),
         wind: Wind | NoWind = NoWind(),
+        sensor_noise: tuple[float, float] = (0.0, 0.0),
         random=None,
     ):
         self.cfg = cfg
@@ -138,6 +142,9 @@ class CraneTask(base.Task):
         self.target = np.asarray(target, dtype=float)
         self.initial_sway_deg = initial_sway_deg
         self.wind = wind
+        if any(not (s >= 0) for s in sensor_noise):
+            raise ValueError("sensor_noise: standard deviations must be >= 0")
+        self.sensor_noise = tuple(float(s) for s in sensor_noise)
         super().__init__(random=random)
 
     def initialize_episode(self, physics: Physics) -> None:
@@ -157,6 +164,10 @@ class CraneTask(base.Task):
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         q, qd = physics.q(), physics.q_dot()
+        pos_std, ang_std = self.sensor_noise
+        if pos_std or ang_std:
+            # encoder (x, y, l) and potentiometer (sway) noise, white, from the task's seed
+            q = q + self.random.normal(0.0, 1.0, 5) * (pos_std, pos_std, pos_std, ang_std, ang_std)
         obs = collections.OrderedDict()
         obs["position"] = q[:3]
         obs["sway"] = q[3:]
@@ -199,7 +210,7 @@ def hold(config=None, time_limit=HOLD_TIME, random=None, environment_kwargs=None
 
 @SUITE.add("benchmarking")
 def transfer(config=None, time_limit=TRANSFER_TIME, random=None, environment_kwargs=None,
-             distance=TRANSFER_DISTANCE):
+             distance=TRANSFER_DISTANCE, sensor_noise=(0.0, 0.0)):
     """The paper's experiment: move the 10 kg container 1.5 m along x and stop it still.
 
     The container starts at rest within +-0.2 deg of hanging straight (seeded).
@@ -207,19 +218,20 @@ def transfer(config=None, time_limit=TRANSFER_TIME, random=None, environment_kwa
     cfg = config or preset("paper")
     start = _home(cfg)
     target = (start[0] + distance, start[1], start[2])
-    task = CraneTask(cfg, start=start, target=target, initial_sway_deg=(0.2, 0.2), random=random)
+    task = CraneTask(cfg, start=start, target=target, initial_sway_deg=(0.2, 0.2),
+                     sensor_noise=sensor_noise, random=random)
     return _environment(task, cfg, time_limit, environment_kwargs)
 
 
 @SUITE.add("benchmarking")
 def transfer_wind(config=None, time_limit=TRANSFER_TIME, random=None, environment_kwargs=None,
-                  wind=None, distance=TRANSFER_DISTANCE):
+                  wind=None, distance=TRANSFER_DISTANCE, sensor_noise=(0.0, 0.0)):
     """The 1.5 m move with the 15 kg container under Eq. 21 wind (Sec. 5, Table 5)."""
     cfg = (config or preset("paper")).with_overrides(container={"mass": 15.0})
     start = _home(cfg)
     target = (start[0] + distance, start[1], start[2])
     task = CraneTask(cfg, start=start, target=target, initial_sway_deg=(0.2, 0.2),
-                     wind=wind or Wind(), random=random)
+                     wind=wind or Wind(), sensor_noise=sensor_noise, random=random)
     return _environment(task, cfg, time_limit, environment_kwargs)
 
 

@@ -132,12 +132,11 @@ class _StepLogger:
             log.write("/scene", t, rope_scene(t, self.physics.pivot(), self.physics.rope_end()))
         return state
 
-    def state(self, observation) -> list[float]:
-        """Log the state the task just observed (same numbers the controller gets next)."""
+    def state(self, observation=None) -> list[float]:
+        """Log the true state (the controller may see it through sensor noise)."""
         data = self.physics.data
         t = float(data.time)
-        values = [t, *observation["position"].tolist(), *observation["sway"].tolist(),
-                  *observation["velocity"].tolist()]
+        values = [t, *self.physics.q().tolist(), *self.physics.q_dot().tolist()]
         self.log.write_encoded("/crane/state", t, self._state(values))
         poses = [(data.xpos[i].tolist(), data.xquat[i].tolist()) for i in self._bodies]
         self.log.write_encoded("/tf", t, self._tf(t, poses))
@@ -210,6 +209,23 @@ def run_episode(
             raise
     return RunResult(Path(log_path), "complete", steps, float(physics.data.time),
                      time.perf_counter() - wall0)
+
+
+def simulate(task_name: str, controller: Controller, cfg: CraneConfig, seed: int,
+             **task_kwargs: Any) -> dict[str, np.ndarray]:
+    """One episode without a log (training, tuning): t, q (n, 5) and the applied forces."""
+    env = crane.load(task_name, cfg, seed, **task_kwargs)
+    timestep = env.reset()
+    physics: crane.Physics = env.physics
+    controller.reset(timestep.observation, plant_info(env.task.cfg))
+    t, q, f = [0.0], [physics.q()], []
+    while not timestep.last():
+        timestep = env.step(controller(timestep.observation))
+        t.append(float(physics.data.time))
+        q.append(physics.q())
+        f.append(physics.applied_force())
+    return {"t": np.array(t), "q": np.array(q), "force": np.array(f),
+            "target": env.task.target.copy(), "plant": plant_info(env.task.cfg)}
 
 
 def stderr_progress(label: str) -> Callable[[float, float], None]:
