@@ -16,9 +16,9 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	touch $@
 
-# The main job: the paper's 1.5 m transfer under the hand-tuned PID, logged, rendered, measured.
+# The main job: the paper's 1.5 m transfer under the best controller, logged, rendered, measured.
 demo: setup
-	$(BIN)/cranetwin run --task transfer --controller pid --seed 0 \
+	$(BIN)/cranetwin run --task transfer --controller lqr --seed 0 \
 		-o $(OUT)/transfer.mcap --video $(OUT)/transfer.mp4 \
 		--metrics $(OUT)/transfer_metrics.json --overwrite
 
