@@ -195,6 +195,54 @@ def train(out_dir, preset_name, config_path, samples, epochs, tuner_episodes, se
     click.echo(f"weights: {out_dir}/predictor.pt, report: {out_dir}/train_report.json")
 
 
+def _slot(text: str, option: str) -> tuple[int, ...]:
+    try:
+        parts = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        parts = ()
+    if len(parts) not in (2, 3) or min(parts) < 0:
+        raise UserError(f"{option}: '{text}' is not BAY,ROW or BAY,ROW,TIER (whole numbers >= 0)")
+    return parts
+
+
+@cli.command()
+@click.option("--yard", "yard_path", required=True, type=click.Path(path_type=Path),
+              help="yard TOML (models/yards/)")
+@click.option("--from", "source", required=True, help="BAY,ROW[,TIER] to lift from")
+@click.option("--to", "destination", required=True, help="BAY,ROW[,TIER] to set down on")
+@click.option("--algorithm", default="best-first", show_default=True,
+              type=click.Choice(["best-first", "astar"]))
+@click.option("--weights", help="best-first a1,a2,a3 of Eq. 13 (default 1.0,0.3,0.05)")
+@click.option("--json", "as_json", is_flag=True, help="print the plan as JSON")
+def plan(yard_path, source, destination, algorithm, weights, as_json) -> None:
+    """Plan a collision-free container move in a yard (Sec. 3): knots, length, nodes expanded."""
+    from planner.plan import plan_move
+    from planner.search import DEFAULT_WEIGHTS
+    from planner.yard import YardError, load_yard
+
+    w = DEFAULT_WEIGHTS
+    if weights:
+        try:
+            w = tuple(float(v) for v in weights.split(","))
+        except ValueError:
+            w = ()
+        if len(w) != 3 or any(not (v >= 0) for v in w):
+            raise UserError(f"--weights: '{weights}' is not three numbers a1,a2,a3 >= 0")
+    try:
+        result = plan_move(load_yard(yard_path), _slot(source, "--from"),
+                           _slot(destination, "--to"), algorithm, w)
+    except YardError as exc:
+        raise UserError(str(exc)) from None
+    data = result.as_json()
+    if as_json:
+        click.echo(json.dumps(data, indent=2))
+        return
+    click.echo(f"{algorithm}: {len(data['knots'])} knots, {data['length_m']:.3f} m, "
+               f"{data['nodes_expanded']} nodes expanded; sections {' '.join(data['sections'])}")
+    for knot in data["knots"]:
+        click.echo("  " + ", ".join(f"{v:.3f}" for v in knot))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: turns user errors into one line and exit code 2."""
     try:
