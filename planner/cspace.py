@@ -87,7 +87,11 @@ def build(yard: Yard) -> CSpace:
     zs = [(k + 0.5) * sz + c * 1.001 for k in range(yard.max_tiers + 1)]
     zs = np.unique(np.array([z for z in zs if z <= yard.z_max] + [yard.z_max]))
     boxes = grown_boxes(yard)
-    grid = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
-    space = CSpace(xs, ys, zs, boxes, np.zeros(0, dtype=bool))
-    free = ~space.inside(grid)
-    return CSpace(xs, ys, zs, boxes, free.reshape(len(xs), len(ys), len(zs)))
+    free = np.ones((len(xs), len(ys), len(zs)), dtype=bool)
+    eps = 1e-9
+    for x0, y0, z0, x1, y1, z1 in boxes:  # rasterise each box: nodes strictly inside it
+        i = slice(np.searchsorted(xs, x0 + eps, "right"), np.searchsorted(xs, x1 - eps, "left"))
+        j = slice(np.searchsorted(ys, y0 + eps, "right"), np.searchsorted(ys, y1 - eps, "left"))
+        k = slice(np.searchsorted(zs, z0 + eps, "right"), np.searchsorted(zs, z1 - eps, "left"))
+        free[i, j, k] = False
+    return CSpace(xs, ys, zs, boxes, free)

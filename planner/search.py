@@ -57,20 +57,24 @@ def _neighbours(space: CSpace, node: tuple[int, int, int]) -> list[tuple[int, in
     return [tuple(int(v) for v in c) for c in cand[clear]]
 
 
-def _line_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    n = float(ab @ ab)
+def _line_distance(p, a, b) -> float:
+    """Distance of point p from the line through a and b (plain floats: it runs per node)."""
+    ab = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+    ap = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
+    n = ab[0] ** 2 + ab[1] ** 2 + ab[2] ** 2
     if n == 0:
-        return float(np.linalg.norm(p - a))
-    s = float((p - a) @ ab) / n
-    return float(np.linalg.norm(p - (a + s * ab)))
+        return math.hypot(*ap)
+    s = (ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / n
+    return math.hypot(ap[0] - s * ab[0], ap[1] - s * ab[1], ap[2] - s * ab[2])
 
 
-def _angle(u: np.ndarray, v: np.ndarray) -> float:
-    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+def _angle(u, v) -> float:
+    """Angle between directions u and v (Eq. 19)."""
+    nu, nv = math.hypot(*u), math.hypot(*v)
     if nu == 0 or nv == 0:
         return 0.0
-    return math.acos(max(-1.0, min(1.0, float(u @ v) / (nu * nv))))  # Eq. 19
+    dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    return math.acos(max(-1.0, min(1.0, dot / (nu * nv))))
 
 
 def _walk_back(parent: dict, node) -> list:
@@ -84,7 +88,7 @@ def best_first(space: CSpace, start: tuple[int, int, int], goal: tuple[int, int,
                weights: tuple[float, float, float] = DEFAULT_WEIGHTS) -> SearchResult:
     """Greedy best-first search on F of Eq. 13."""
     a1, a2, a3 = weights
-    ps, pg = space.point(start), space.point(goal)
+    ps, pg = space.point(start).tolist(), space.point(goal).tolist()
     parent = {start: None}
     counter = itertools.count()
     open_heap = [(0.0, next(counter), start)]
@@ -94,16 +98,17 @@ def best_first(space: CSpace, start: tuple[int, int, int], goal: tuple[int, int,
         expanded += 1
         if node == goal:
             return SearchResult(_walk_back(parent, node), expanded, "best-first")
-        p = space.point(node)
+        p = space.point(node).tolist()
         before = parent[node]
-        incoming = p - space.point(before) if before is not None else pg - p
+        prev = space.point(before).tolist() if before is not None else None
+        incoming = [p[i] - prev[i] for i in range(3)] if prev else [pg[i] - p[i] for i in range(3)]
         for nb in _neighbours(space, node):
             if nb in parent:
                 continue
             parent[nb] = node
-            q = space.point(nb)
-            f = (a1 * float(np.linalg.norm(pg - q)) + a2 * _line_distance(q, ps, pg)
-                 + a3 * _angle(incoming, q - p))
+            q = (space.xs[nb[0]], space.ys[nb[1]], space.zs[nb[2]])
+            f = (a1 * math.dist(pg, q) + a2 * _line_distance(q, ps, pg)
+                 + a3 * _angle(incoming, [q[i] - p[i] for i in range(3)]))
             heapq.heappush(open_heap, (f, next(counter), nb))
     return SearchResult([], expanded, "best-first")
 
