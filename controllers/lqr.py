@@ -87,10 +87,32 @@ class NominalSwing:
             self._coast(self.profile.sample(0.5 * (a + b))[2], b - a)
 
 
+class _Held:
+    """A 'profile' whose acceleration is whatever was set last: for references that arrive one
+    sample per step (the yard task's observation ``reference``)."""
+
+    def __init__(self):
+        self.a = 0.0
+
+    def breakpoints(self) -> list[float]:
+        return []
+
+    def sample(self, t: float) -> tuple[float, float, float]:
+        return 0.0, 0.0, self.a
+
+
 class LqrTransfer:
-    """Trajectory-tracking LQR (CLI name ``lqr``); see the module docstring."""
+    """Trajectory-tracking LQR (CLI name ``lqr``); see the module docstring.
+
+    When the observation carries ``reference`` (x, y, l, rates, accelerations: the yard task's
+    planned path), that is tracked instead of the controller's own shaped move, with the gains
+    recomputed as the rope length changes. Weights are per unit of moved mass: R is divided by
+    ((M + m) / 14.2 kg)^2, so a 100 t crane gets the lab rig's closed-loop bandwidth.
+    """
 
     name = "lqr"
+    #: Tracks an observation ``reference`` when the task offers one (yard moves).
+    follows_reference = True
 
     def __init__(self, reference: str = "zv", **weights: float):
         if reference not in ("zv", "trapezoid"):
@@ -115,27 +137,41 @@ class LqrTransfer:
         t0 = float(observation["time"][0])
         T = plant.control_period
         L = plant.pendulum_length(pos[2])
-        w = self.weights
-        Q = np.diag([w["q_x"], w["q_theta"], w["q_v"], w["q_omega"], w["q_int"]])
-        R = np.array([[w["r"]]])
-        self._gains, self._swing, self._profiles, self._masses = [], [], [], []
+        self._external = "reference" in observation
+        self._gain_cache: dict[tuple[int, int], np.ndarray] = {}
+        self._swing, self._profiles, self._masses = [], [], []
         for axis, (M, D) in enumerate(((plant.M_x, plant.D_x), (plant.M_y, plant.D_y))):
-            Ad, Bd = discretise(*axis_model(M, plant.m, D, L, plant.g), T)
-            self._gains.append(lqr_gain(Ad, Bd, Q, R)[0])
-            base = Trapezoid(pos[axis], target[axis], plant.v_max, plant.a_max, t0)
-            if self.reference_kind == "zv":
-                amps, times = zv_shaper(math.sqrt(plant.g / L))
-                self._profiles.append(ShapedProfile(base, amps, times))
+            if self._external:
+                self._profiles.append(_Held())
             else:
-                self._profiles.append(base)
+                base = Trapezoid(pos[axis], target[axis], plant.v_max, plant.a_max, t0)
+                if self.reference_kind == "zv":
+                    amps, times = zv_shaper(math.sqrt(plant.g / L))
+                    self._profiles.append(ShapedProfile(base, amps, times))
+                else:
+                    self._profiles.append(base)
             self._swing.append(NominalSwing(self._profiles[-1], L, plant.g))
             self._masses.append((M, D))
         self._integral = [0.0, 0.0]
         self._hoist = Trapezoid(pos[2], target[2], plant.hoist_v_max, plant.hoist_a_max, t0)
-        self._hoist_servo = AxisServo(plant.M_l + plant.m, plant.D_l, 3000.0, 400.0, 500.0,
-                                      plant.f_l_max, T, bias=-plant.m * plant.g)
+        k = (plant.M_l + plant.m) / 12.0  # the hoist servo's gains were set for 12 kg
+        self._hoist_servo = AxisServo(plant.M_l + plant.m, plant.D_l, 3000.0 * k, 400.0 * k,
+                                      500.0 * k, plant.f_l_max, T, bias=-plant.m * plant.g)
         self._limits = (plant.f_x_max, plant.f_y_max)
         self._target = target
+
+    def _gain(self, axis: int, L: float) -> np.ndarray:
+        """LQR gain for the pendulum length L, cached per centimetre."""
+        key = (axis, int(round(L * 100)))
+        if key not in self._gain_cache:
+            p, w = self.plant, self.weights
+            M, D = self._masses[axis]
+            scale = (M + p.m) / 14.2
+            Q = np.diag([w["q_x"], w["q_theta"], w["q_v"], w["q_omega"], w["q_int"]])
+            R = np.array([[w["r"] / scale**2]])
+            Ad, Bd = discretise(*axis_model(M, p.m, D, key[1] / 100, p.g), p.control_period)
+            self._gain_cache[key] = lqr_gain(Ad, Bd, Q, R)[0]
+        return self._gain_cache[key]
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         p = self.plant
@@ -143,15 +179,22 @@ class LqrTransfer:
         pos = observation["position"].tolist()
         sway = observation["sway"].tolist()
         vel = observation["velocity"].tolist()
+        L = p.pendulum_length(pos[2])
+        ext = observation["reference"].tolist() if self._external else None
         out, refs = [], []
         for axis in range(2):
-            r, v_r, a_r = self._profiles[axis].sample(t)
+            if ext is not None:
+                r, v_r, a_r = ext[axis], ext[3 + axis], ext[6 + axis]
+                self._profiles[axis].a = a_r
+                self._swing[axis].w = math.sqrt(p.g / L)
+            else:
+                r, v_r, a_r = self._profiles[axis].sample(t)
             swing = self._swing[axis]
             M, D = self._masses[axis]
             dev = np.array([pos[axis] - r, sway[axis] - swing.theta, vel[axis] - v_r,
                             vel[3 + axis] - swing.omega, self._integral[axis]])
             f_ff = M * a_r + D * v_r - p.m * p.g * swing.theta
-            f = f_ff - float(self._gains[axis] @ dev)
+            f = f_ff - float(self._gain(axis, L) @ dev)
             limit = self._limits[axis]
             clipped = min(max(f, -limit), limit)
             if clipped == f:  # conditional integration: no windup at the force limit
@@ -159,7 +202,7 @@ class LqrTransfer:
             swing.advance(t, t + p.control_period)
             out.append(clipped)
             refs.append((r, v_r, swing.theta))
-        r_l, v_l, a_l = self._hoist.sample(t)
+        r_l, v_l, a_l = (ext[2], ext[5], ext[8]) if ext is not None else self._hoist.sample(t)
         out.append(self._hoist_servo.force(r_l, v_l, a_l, pos[2], vel[2]))
         self.reference = {
             "x": refs[0][0], "y": refs[1][0], "l": r_l, "theta_x": refs[0][2], "theta_y": refs[1][2],

@@ -62,13 +62,15 @@ class CSpace:
         return ~np.any(hit, axis=1)
 
 
-def grown_boxes(yard: Yard) -> np.ndarray:
+def grown_boxes(yard: Yard, lift_margin: float = 0.0) -> np.ndarray:
+    """Stacks grown by half the container plus the clearance (and ``lift_margin`` on top)."""
     sx, sy, sz = yard.container
     c = yard.clearance
     grow = np.array([sx / 2 + c, sy / 2 + c, 0.0])
     out = []
     for x0, y0, z0, x1, y1, z1 in yard.stack_boxes():
-        out.append([x0 - grow[0], y0 - grow[1], z0, x1 + grow[0], y1 + grow[1], z1 + sz / 2 + c])
+        out.append([x0 - grow[0], y0 - grow[1], z0, x1 + grow[0], y1 + grow[1],
+                    z1 + sz / 2 + c + lift_margin])
     return np.array(out, dtype=float).reshape(-1, 6)
 
 
@@ -80,13 +82,15 @@ def _levels(lo: float, hi: float, start: float, step: float) -> np.ndarray:
     return np.unique(np.concatenate([[lo], vals, [hi]]))
 
 
-def build(yard: Yard) -> CSpace:
-    sz, c = yard.container[2], yard.clearance
+def build(yard: Yard, lift_margin: float = 0.0) -> CSpace:
+    """The lattice and grown obstacles; ``lift_margin`` [m] raises every stack's grown top, for
+    a load that tilts as it swings (its ends dip by half its length times the sway angle)."""
+    sz, c = yard.container[2], yard.clearance + lift_margin
     xs = _levels(*yard.reach_x, yard.origin[0], yard.bay_pitch)
     ys = _levels(*yard.reach_y, yard.origin[1], yard.row_pitch)
     zs = [(k + 0.5) * sz + c * 1.001 for k in range(yard.max_tiers + 1)]
     zs = np.unique(np.array([z for z in zs if z <= yard.z_max] + [yard.z_max]))
-    boxes = grown_boxes(yard)
+    boxes = grown_boxes(yard, lift_margin)
     free = np.ones((len(xs), len(ys), len(zs)), dtype=bool)
     eps = 1e-9
     for x0, y0, z0, x1, y1, z1 in boxes:  # rasterise each box: nodes strictly inside it

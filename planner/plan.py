@@ -106,7 +106,8 @@ def section_names(knots: np.ndarray) -> list[str]:
 
 
 def plan_move(yard: Yard, source: tuple, destination: tuple, algorithm: str = "best-first",
-              weights: tuple[float, float, float] = DEFAULT_WEIGHTS) -> Plan:
+              weights: tuple[float, float, float] = DEFAULT_WEIGHTS,
+              lift_margin: float = 0.0) -> Plan:
     """Plan the move of the top container of ``source`` onto ``destination``.
 
     ``source``/``destination`` are (bay, row) or (bay, row, tier); a given tier must be the top
@@ -123,7 +124,7 @@ def plan_move(yard: Yard, source: tuple, destination: tuple, algorithm: str = "b
     tiers[sb, sr] -= 1
     carried = yard.with_tiers(tiers)
     dst_tier = carried.place_tier(db, dr, dt[0] if dt else None)
-    space = build(carried)
+    space = build(carried, lift_margin)
     start = np.array(carried.slot_centre(sb, sr, src_tier))
     goal = np.array(carried.slot_centre(db, dr, dst_tier))
     from_others, to_others = _others(space, carried, (sb, sr)), _others(space, carried, (db, dr))
@@ -181,11 +182,11 @@ class TimedPath:
 
 
 def clearance_along(path: TimedPath, yard: Yard, source: tuple, destination: tuple,
-                    dt: float = 0.01) -> float:
+                    dt: float = 0.01, lift_margin: float = 0.0) -> float:
     """Smallest gap [m] between the carried container and any stack over the whole motion.
 
     The stacks under the source and destination slots are left out: the container sits on them
-    at the first and last instant. The gap between two axis-aligned boxes is their largest
+    at the first and last instant. ``lift_margin`` deepens the container's bottom (tilt). The gap between two axis-aligned boxes is their largest
     per-axis separation (negative: they overlap).
     """
     sx, sy, sz = yard.container
@@ -198,7 +199,7 @@ def clearance_along(path: TimedPath, yard: Yard, source: tuple, destination: tup
     times = np.arange(path.t0, path.t0 + path.duration + dt, dt)
     pts = np.array([path.sample(t)[0] for t in times])
     half = np.array([sx, sy, sz]) / 2
-    lo, hi = pts - half, pts + half
+    lo, hi = pts - half - [0, 0, lift_margin], pts + half
     gaps = np.maximum.reduce([boxes[None, :, 0] - hi[:, None, 0], lo[:, None, 0] - boxes[None, :, 3],
                               boxes[None, :, 1] - hi[:, None, 1], lo[:, None, 1] - boxes[None, :, 4],
                               boxes[None, :, 2] - hi[:, None, 2], lo[:, None, 2] - boxes[None, :, 5]])

@@ -12,8 +12,8 @@ TASKS = crane.task_names()
 
 
 def test_registry_has_the_issue_tasks():
-    assert {"hold", "transfer", "transfer_wind"} <= set(TASKS)
-    assert set(crane.SUITE.tagged("benchmarking")) == set(TASKS)
+    assert {"hold", "transfer", "transfer_wind", "yard_transfer"} <= set(TASKS)
+    assert set(crane.SUITE.tagged("benchmarking")) | set(crane.SUITE.tagged("yard")) == set(TASKS)
 
 
 def _rollout(env, steps, action):
@@ -34,7 +34,8 @@ def test_specs_and_observations(task):
     assert spec.shape == (3,)
     assert np.all(spec.minimum < 0) and np.all(spec.maximum > 0)
     obs_spec = env.observation_spec()
-    assert list(obs_spec) == ["position", "sway", "velocity", "target", "time"]
+    extra = ["reference"] if task == "yard_transfer" else []
+    assert list(obs_spec) == ["position", "sway", "velocity", "target", "time", *extra]
     ts = env.reset()
     for name, s in obs_spec.items():
         assert ts.observation[name].shape == s.shape, name
@@ -51,7 +52,8 @@ def test_same_seed_same_episode_other_seed_other_episode(task):
         for key in x:
             np.testing.assert_array_equal(x[key], y[key])
     assert ra == rb
-    assert not np.array_equal(a[0]["sway"], c[0]["sway"])
+    if task != "yard_transfer":  # a yard move starts at rest on its stack: nothing to draw
+        assert not np.array_equal(a[0]["sway"], c[0]["sway"])
 
 
 def env_mass(task):

@@ -113,8 +113,19 @@ def run(task, controller_name, seed, output, video, preset_name, config_path, ga
         metrics_path.write_text(json.dumps(m, indent=2) + "\n")
     if video is not None:
         frames = render_states(config_from_run(log.run), log.topic("/crane/state"), video,
-                               overwrite=overwrite, progress=_video_progress("video"))
+                               overwrite=overwrite, progress=_video_progress("video"),
+                               yard=_carried_yard(log.run))
         click.echo(f"video: {video} ({frames} frames at {DEFAULT_FPS} fps)")
+
+
+def _carried_yard(run: dict) -> dict | None:
+    """The yard as it stood during the move (source stack one lower), from a log's metadata."""
+    if "yard" not in run or "plan" not in run:
+        return None
+    yard = json.loads(json.dumps(run["yard"]))
+    b, r, _ = run["plan"]["from"]
+    yard["stacks"]["tiers"][b][r] -= 1
+    return yard
 
 
 @cli.command()
@@ -123,7 +134,8 @@ def run(task, controller_name, seed, output, video, preset_name, config_path, ga
 @click.option("--fps", default=DEFAULT_FPS, show_default=True, type=click.IntRange(1, 120))
 @click.option("--width", default=640, show_default=True, type=click.IntRange(16, 1280))
 @click.option("--height", default=480, show_default=True, type=click.IntRange(16, 720))
-@click.option("--camera", default="side", show_default=True, type=click.Choice(["side", "follow"]))
+@click.option("--camera", default="side", show_default=True,
+              type=click.Choice(["side", "follow", "gantry_view"]))
 @click.option("--overwrite", is_flag=True)
 def render(log_path, output, fps, width, height, camera, overwrite) -> None:
     """Render an MP4 from an MCAP log by replaying its logged state into the model."""
@@ -134,7 +146,7 @@ def render(log_path, output, fps, width, height, camera, overwrite) -> None:
         raise UserError(f"{log_path}: no finite /crane/state messages to render")
     frames = render_states(config_from_run(log.run), states, output, fps=fps,
                            size=(width, height), camera=camera, overwrite=overwrite,
-                           progress=_video_progress("render"))
+                           progress=_video_progress("render"), yard=_carried_yard(log.run))
     note = " (log was cut short; rendered what it holds)" if log.truncated else ""
     click.echo(f"video: {output} ({frames} frames at {fps} fps){note}")
 
@@ -241,6 +253,59 @@ def plan(yard_path, source, destination, algorithm, weights, as_json) -> None:
                f"{data['nodes_expanded']} nodes expanded; sections {' '.join(data['sections'])}")
     for knot in data["knots"]:
         click.echo("  " + ", ".join(f"{v:.3f}" for v in knot))
+
+
+@cli.command()
+@click.option("--yard", "yard_path", required=True, type=click.Path(path_type=Path))
+@click.option("--from", "source", required=True, help="BAY,ROW[,TIER] to lift from")
+@click.option("--to", "destination", required=True, help="BAY,ROW[,TIER] to set down on")
+@click.option("--controller", "controller_name", default="lqr", show_default=True)
+@click.option("--algorithm", default="best-first", show_default=True,
+              type=click.Choice(["best-first", "astar"]))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="LOG.mcap")
+@click.option("--video", type=click.Path(path_type=Path))
+@click.option("--wind-p", type=float, help="Eq. 21 p [N]; default scales 0.005 N per 15 kg")
+@click.option("--no-wind", is_flag=True)
+@click.option("--overwrite", is_flag=True)
+def transfer(yard_path, source, destination, controller_name, algorithm, seed, output, video,
+             wind_p, no_wind, overwrite) -> None:
+    """Plan a yard move, then fly it in the twin; logs the plan and container-stack contacts."""
+    from planner.yard import YardError, load_yard
+    from twin.yard_task import crane_for_yard
+
+    try:
+        yard = load_yard(yard_path)
+    except YardError as exc:
+        raise UserError(str(exc)) from None
+    if video is not None:
+        check_video_path(video, overwrite)
+    controller = make_controller(controller_name)
+    if not getattr(controller, "follows_reference", False):
+        raise UserError(f"--controller: '{controller_name}' cannot follow a planned path; use lqr")
+    wind = None if no_wind else ("default" if wind_p is None else Wind(p=wind_p))
+    kwargs = {"yard": yard, "source": _slot(source, "--from"),
+              "destination": _slot(destination, "--to"), "algorithm": algorithm, "wind": wind}
+    cfg = crane_for_yard(yard)
+    try:
+        result = run_episode("yard_transfer", controller, cfg, seed, output, overwrite=overwrite,
+                             task_kwargs=kwargs, progress=stderr_progress("yard transfer"))
+    except YardError as exc:
+        raise UserError(str(exc)) from None
+    log = read_log(output)
+    contacts = log.metadata.get("cranetwin.yard", {}).get("contacts")
+    plan = log.run["plan"]
+    click.echo(f"plan: {plan['algorithm']}, {len(plan['knots'])} knots, {plan['length_m']:.2f} m, "
+               f"{plan['nodes_expanded']} nodes expanded; sections {' '.join(plan['sections'])}")
+    click.echo(f"log: {result.path} ({result.sim_time:.1f} s simulated); container-stack "
+               f"contacts: {contacts}")
+    if video is not None:
+        frames = render_states(config_from_run(log.run), log.topic("/crane/state"), video,
+                               overwrite=overwrite, progress=_video_progress("video"),
+                               yard=_carried_yard(log.run))
+        click.echo(f"video: {video} ({frames} frames)")
+    if contacts:
+        raise click.exceptions.Exit(1)
 
 
 def main(argv: list[str] | None = None) -> int:

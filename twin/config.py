@@ -24,6 +24,10 @@ from twin.errors import UserError
 NEGLIGIBLE_MASS = 1e-6
 
 
+#: The rope pivot hangs this far below the rail height (models/crane.xml) [m].
+PIVOT_DROP = 0.03
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -144,8 +148,8 @@ class CraneConfig(_Section):
                 f"rope_length: {self.rope_length} m lies outside "
                 f"[{lim.rope_min}, {lim.rope_max}] m of limits.rope_min/rope_max"
             )
-        if lim.rope_max + self.container.size[2] > self.rig.height - 0.05:
-            raise ValueError("limits.rope_max: the container would reach the floor; shorten it")
+        if lim.rope_max + self.container.size[2] > self.rig.height - PIVOT_DROP + 1e-9:
+            raise ValueError("limits.rope_max: the container would go through the floor; shorten it")
         return self
 
     # -- the paper's lumped parameters ----------------------------------------------------------

@@ -246,3 +246,7 @@ def load(task_name: str, config: CraneConfig | None = None, seed: int | None = 0
 
         raise UserError(f"unknown task '{task_name}'; choose one of: {', '.join(SUITE)}")
     return SUITE[task_name](config=config, random=np.random.RandomState(seed), **kwargs)
+
+
+# Registers `yard_transfer` (it builds on the classes above).
+from twin import yard_task  # noqa: E402,F401

@@ -171,9 +171,21 @@ def run_episode(
     wall0 = time.perf_counter()
     steps = 0
     limit = env._step_limit * env.control_timestep()  # private in dm_control; progress only
+    task = env.task
+    yard_move = hasattr(task, "path_message")
     with RunLog(log_path, overwrite=overwrite) as log:
-        log.metadata(METADATA_RUN, run_metadata(eff_cfg, task_name, controller, seed, env.task.wind))
-        log.write("/scene", 0.0, rig_scene(0.0, eff_cfg))
+        meta = run_metadata(eff_cfg, task_name, controller, seed, task.wind)
+        if yard_move:
+            meta.update(task.metadata())
+        log.metadata(METADATA_RUN, meta)
+        stacks = []
+        if yard_move:
+            stacks = [(((b[0] + b[3]) / 2, (b[1] + b[4]) / 2, (b[2] + b[5]) / 2),
+                       (b[3] - b[0], b[4] - b[1], b[5] - b[2])) for b in task.plan.yard.stack_boxes()]
+            for topic, schema in task.log_topics.items():
+                log.add_topic(topic, schema)
+            log.write("/planner/path", 0.0, task.path_message())
+        log.write("/scene", 0.0, rig_scene(0.0, eff_cfg, stacks))
         step_log = _StepLogger(log, physics, rope_every)
         step_log.state(timestep.observation)
         extra = getattr(controller, "extra_topics", {})
@@ -196,6 +208,8 @@ def run_episode(
                 if extra:
                     for topic, payload in controller.extra_messages().items():
                         log.write(topic, t_cmd, {"t": t_cmd, **payload})
+                if yard_move:
+                    log.write("/yard/contacts", state[0], {"t": state[0], "count": task.contacts})
                 problem = _check_state(state, eff_cfg)
                 if problem:
                     raise DivergenceError(problem, state[0])
@@ -207,6 +221,8 @@ def run_episode(
             log.close("diverged", message=str(exc), t=exc.time, steps=steps)
             exc.log_path = Path(log_path)
             raise
+        if yard_move:
+            log.metadata("cranetwin.yard", {"contacts": task.contacts})
     return RunResult(Path(log_path), "complete", steps, float(physics.data.time),
                      time.perf_counter() - wall0)
 

@@ -45,6 +45,13 @@ def config_from_run(run: dict[str, Any]) -> CraneConfig:
     return CraneConfig.model_validate(data)
 
 
+def _yard_physics(cfg: CraneConfig, yard: dict[str, Any]):
+    from planner.yard import parse_yard
+    from twin.yard_task import make_yard_physics
+
+    return make_yard_physics(cfg, parse_yard(yard, "log metadata yard"))
+
+
 def render_states(
     cfg: CraneConfig,
     states: list[dict[str, float]],
@@ -55,6 +62,7 @@ def render_states(
     camera: str = "side",
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    yard: dict[str, Any] | None = None,
 ) -> int:
     """Render logged ``/crane/state`` messages to an MP4; returns the number of frames."""
     import imageio.v2 as imageio
@@ -63,7 +71,9 @@ def render_states(
     check_video_path(out_path, overwrite)
     if not states:
         raise UserError(f"{out_path}: no states to render")
-    physics = make_physics(cfg)
+    physics = make_physics(cfg) if yard is None else _yard_physics(cfg, yard)
+    if yard is not None and camera == "side" and cfg.rig.length > 10:
+        camera = "gantry_view"  # a long yard: ride along with the gantry
     try:
         physics.render(height=size[1], width=size[0], camera_id=camera)
     except Exception as exc:  # GL setup failures come as many types; all mean the same to a user
