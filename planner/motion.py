@@ -22,6 +22,7 @@ import numpy as np
 
 from controllers.shaping import ShapedProfile, zv_shaper
 from controllers.trajectory import Trapezoid
+from planner.plan import TimedPath
 
 
 def axis_separated(knots: Sequence[Sequence[float]]) -> np.ndarray:
@@ -39,16 +40,17 @@ def axis_separated(knots: Sequence[Sequence[float]]) -> np.ndarray:
     return np.array(out)
 
 
-class ExecutedPath:
+class ExecutedPath(TimedPath):
     """Time-parameterised container-centre reference of the axis-separated legs.
 
     ``pendulum_length(z)`` gives the load's equivalent pendulum length [m] when its centre is at
     height z; it sets each horizontal leg's shaper.
     """
 
-    def __init__(self, knots, v_max: float, a_max: float, hoist_v_max: float,
+    def __init__(self, knots, v_max: float, a_max: float, hoist_v_max: float,  # noqa: PLW0231
                  hoist_a_max: float, pendulum_length: Callable[[float], float], g: float,
                  t0: float = 0.0):
+        # Not TimedPath.__init__: the legs differ; sampling and breakpoints are shared.
         self.knots = axis_separated(knots)
         self.legs = []
         t = t0
@@ -68,14 +70,3 @@ class ExecutedPath:
             self.legs.append((t, a, u, prof))
             t += duration
         self.t0, self.duration = t0, t - t0
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, acceleration) of the container centre reference at time t."""
-        for t_start, a, u, prof in reversed(self.legs):
-            if t >= t_start:
-                s, sd, sdd = prof.sample(t)
-                return a + s * u, sd * u, sdd * u
-        return self.knots[0].copy(), np.zeros(3), np.zeros(3)
-
-    def breakpoints(self) -> list[float]:
-        return sorted(b for _, _, _, prof in self.legs for b in prof.breakpoints())

@@ -154,7 +154,7 @@ class TimedPath:
     def __init__(self, knots, v_max: float, a_max: float, hoist_v_max: float,
                  hoist_a_max: float, t0: float = 0.0):
         self.knots = np.asarray(knots, dtype=float)
-        self.segments = []
+        self.legs: list = []  # (start time, start point, unit direction, profile in arc length)
         t = t0
         for a, b in zip(self.knots[:-1], self.knots[1:]):
             d = b - a
@@ -164,21 +164,21 @@ class TimedPath:
             v = min(v_max / flat if flat else math.inf, hoist_v_max / vert if vert else math.inf)
             acc = min(a_max / flat if flat else math.inf, hoist_a_max / vert if vert else math.inf)
             prof = Trapezoid(0.0, length, v, acc, t)
-            self.segments.append((t, a, u, prof))
+            self.legs.append((t, a, u, prof))
             t += prof.duration
         self.duration = t - t0
         self.t0 = t0
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) of the container centre at time t."""
-        for t_start, a, u, prof in reversed(self.segments):
+        for t_start, a, u, prof in reversed(self.legs):
             if t >= t_start:
                 s, sd, sdd = prof.sample(t)
                 return a + s * u, sd * u, sdd * u
         return self.knots[0].copy(), np.zeros(3), np.zeros(3)
 
     def breakpoints(self) -> list[float]:
-        return sorted(b for _, _, _, prof in self.segments for b in prof.breakpoints())
+        return sorted(b for _, _, _, prof in self.legs for b in prof.breakpoints())
 
 
 def clearance_along(path: TimedPath, yard: Yard, source: tuple, destination: tuple,
