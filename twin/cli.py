@@ -308,6 +308,29 @@ def transfer(yard_path, source, destination, controller_name, algorithm, seed, o
         raise click.exceptions.Exit(1)
 
 
+@cli.command("import")
+@click.argument("recording", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="OUT.mcap; a multi-sheet workbook gives OUT_<sheet>.mcap per sheet")
+@click.option("--sheet", help="only this sheet of an .xlsx")
+@click.option("--overwrite", is_flag=True)
+def import_cmd(recording, output, sheet, overwrite) -> None:
+    """Convert a rig recording (.xlsx, PlotJuggler .csv, .mcap) into cranetwin's MCAP contract."""
+    from twin.recording import load_recordings, write_mcap
+
+    recs = load_recordings(recording, sheet)
+    outs = [output] if len(recs) == 1 else [
+        output.with_name(f"{output.stem}_{r.sheet}{output.suffix}") for r in recs]
+    for out in outs:  # refuse before writing anything
+        if out.exists() and not overwrite:
+            raise UserError(f"{out}: exists; pass --overwrite or choose another -o")
+    for rec, out in zip(recs, outs):
+        n = write_mcap(rec, out, overwrite)
+        click.echo(f"{rec.label}: {n} samples, {rec.duration:.2f} s -> {out}")
+        for repair in rec.repairs:
+            click.echo(f"  repaired: {repair}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: turns user errors into one line and exit code 2."""
     try:

@@ -1,0 +1,86 @@
+"""Importers of the real rig recordings, read in place from ../shared/rig-recordings/."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from twin.cli import main
+from twin.errors import UserError
+from twin.recording import load_recordings, sway_sign
+
+RIG = Path(__file__).resolve().parents[2] / "shared" / "rig-recordings"
+pytestmark = pytest.mark.skipif(not RIG.is_dir(), reason=f"rig recordings not found at {RIG}")
+
+
+def test_closed_loop_transfer_workbook():
+    (rec,) = load_recordings(RIG / "smc-transfer-2024-09-01-20-24-51.xlsx")
+    assert rec.duration == pytest.approx(110.2, abs=0.2) and np.all(np.diff(rec.t) > 0)
+    assert {"trolley_position", "rope_length", "sway_angle", "pwm_trolley"} <= set(rec.channels)
+    assert any("trolley_voltage: empty" in r for r in rec.repairs)  # reported, not silent
+    x, l = rec.channels["trolley_position"], rec.channels["rope_length"]
+    assert 1.05 < x.max() < 1.15 and 0.39 < l.min() < 0.41 and 0.54 < l.max() < 0.56
+
+
+def test_sway_sign_is_established_from_the_transfer():
+    (rec,) = load_recordings(RIG / "smc-transfer-2024-09-01-20-24-51.xlsx")
+    assert sway_sign(rec) == 1.0  # the rig's sway_angle already is our theta_x
+
+
+def test_multi_sheet_workbook_and_impossible_values():
+    trials = load_recordings(RIG / "trolley-step-pwm700-2024-06-08.xlsx")
+    assert [r.sheet for r in trials] == ["Sheet1", "Sheet1_1", "Sheet1_2"]
+    hoist = load_recordings(RIG / "hoist-extend-step-pwm250-2024-06-08.xlsx", sheet="Sheet1")[0]
+    assert any("rope_length: 35 impossible" in r for r in hoist.repairs)
+    assert hoist.channels["rope_length"].min() >= 0.2
+    with pytest.raises(UserError, match="no sheet 'Trial9'"):
+        load_recordings(RIG / "hoist-extend-step-pwm250-2024-06-08.xlsx", sheet="Trial9")
+
+
+def test_plotjuggler_sway_in_an_unknown_unit_is_refused():
+    with pytest.raises(UserError, match="sway_angle.*not in the expected unit"):
+        load_recordings(RIG / "plotjuggler-step-pwm700.csv")
+
+
+def test_synthetic_csv_repairs_are_reported(tmp_path):
+    path = tmp_path / "pj.csv"
+    rows = ["__time,/cable_length/data,/sway_angle/data,/trolley_position/data"]
+    for i in range(50):
+        t = 100.0 + 0.01 * i
+        rows.append(f"{t:.3f},0.45,{0.01 * np.sin(i / 5):.5f},{0.001 * i:.4f}")
+    rows.insert(10, rows[10])  # a duplicate timestamp
+    rows.append("100.2,0.45,0.0,0.02")  # a step back in time
+    rows.append("100.6,0.01,0.0,0.05")  # an impossible rope length
+    rows.append("100.61,0.45,0.0,0.05")
+    path.write_text("\n".join(rows) + "\n")
+    (rec,) = load_recordings(path)
+    text = " | ".join(rec.repairs)
+    assert "duplicate timestamp" in text and "backward timestamp" in text
+    assert "rope_length: 1 impossible" in text
+    assert np.all(np.diff(rec.t) > 0) and rec.channels["rope_length"].min() > 0.4
+
+
+def test_import_command_writes_our_contract(tmp_path, capsys):
+    out = tmp_path / "steps.mcap"
+    assert main(["import", str(RIG / "trolley-step-pwm700-2024-06-08.xlsx"), "-o", str(out)]) == 0
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == ["steps_Sheet1.mcap", "steps_Sheet1_1.mcap", "steps_Sheet1_2.mcap"]
+    with open(tmp_path / "steps_Sheet1.mcap", "rb") as f:
+        reader = make_reader(f)
+        topics = {ch.topic for ch in reader.get_summary().channels.values()}
+        first = next(m for _, ch, m in reader.iter_messages() if ch.topic == "/crane/state")
+    assert {"/crane/state", "/rig/pwm"} <= topics
+    assert b'"theta_x"' in first.data and b'"x_dot"' in first.data
+    capsys.readouterr()
+    assert main(["import", str(RIG / "trolley-step-pwm700-2024-06-08.xlsx"), "-o", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+
+
+def test_unknown_format_and_missing_file(tmp_path, capsys):
+    junk = tmp_path / "rec.parquet"
+    junk.write_text("x")
+    assert main(["import", str(junk), "-o", str(tmp_path / "o.mcap")]) == 2
+    assert "unknown recording format" in capsys.readouterr().err
+    assert main(["import", str(tmp_path / "none.xlsx"), "-o", str(tmp_path / "o.mcap")]) == 2
+    assert "no such recording" in capsys.readouterr().err
