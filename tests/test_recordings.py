@@ -23,9 +23,11 @@ def test_closed_loop_transfer_workbook():
     assert 1.05 < x.max() < 1.15 and 0.39 < l.min() < 0.41 and 0.54 < l.max() < 0.56
 
 
-def test_sway_sign_is_established_from_the_transfer():
+def test_sway_sign_is_established_from_the_data():
     (rec,) = load_recordings(RIG / "smc-transfer-2024-09-01-20-24-51.xlsx")
-    assert sway_sign(rec) == 1.0  # the rig's sway_angle already is our theta_x
+    assert sway_sign(rec) == -1.0  # the rig counts the lag behind an accelerating trolley as +
+    steps = load_recordings(RIG / "trolley-step-pwm700-2024-06-08.xlsx")
+    assert [sway_sign(r) for r in steps] == [-1.0, -1.0, -1.0]
 
 
 def test_multi_sheet_workbook_and_impossible_values():
@@ -84,3 +86,22 @@ def test_unknown_format_and_missing_file(tmp_path, capsys):
     assert "unknown recording format" in capsys.readouterr().err
     assert main(["import", str(tmp_path / "none.xlsx"), "-o", str(tmp_path / "o.mcap")]) == 2
     assert "no such recording" in capsys.readouterr().err
+
+
+def test_kinematic_replay_of_the_trolley_steps(tmp_path, capsys):
+    import json
+
+    plot = tmp_path / "replay.png"
+    assert main(["replay", str(RIG / "trolley-step-pwm700-2024-06-08.xlsx"), "--json",
+                 "--plot", str(plot)]) == 0
+    reports = json.loads(capsys.readouterr().out)
+    assert len(reports) == 3 and plot.stat().st_size > 20_000
+    for r in reports:
+        assert r["mode"] == "kinematic" and r["segments"]
+        ch = r["channels"]
+        assert set(ch) == {"trolley_position", "rope_length", "sway_angle"}
+        assert ch["trolley_position"]["nrmse"] < 0.01  # the servo follows the encoder
+        sway = ch["sway_angle"]
+        assert sway["corr"] > 0.3  # positive: the sign established from the data holds
+        assert abs(sway["period_error"]) < 0.06  # simple-pendulum period, 3-4 % long
+        assert "segment_nrmse" in sway

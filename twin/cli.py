@@ -331,6 +331,40 @@ def import_cmd(recording, output, sheet, overwrite) -> None:
             click.echo(f"  repaired: {repair}")
 
 
+@cli.command()
+@click.argument("recording", type=click.Path(path_type=Path))
+@click.option("--rig", default="lab-gantry-2d", show_default=True, help="crane preset of the rig")
+@click.option("--mode", default="kinematic", show_default=True, type=click.Choice(["kinematic"]),
+              help="kinematic: servo trolley and hoist along the recording, compare the sway")
+@click.option("--sheet", help="only this sheet of an .xlsx (default: every sheet)")
+@click.option("--json", "as_json", is_flag=True)
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path),
+              help="PNG overlaying recorded and simulated signals")
+@click.option("--overwrite", is_flag=True)
+def replay(recording, rig, mode, sheet, as_json, plot_path, overwrite) -> None:
+    """Replay a rig recording in the twin and measure the fit (NRMSE, correlation, period)."""
+    from twin.recording import load_recordings
+    from twin.replay import plot_replay, replay_report
+
+    if plot_path is not None and plot_path.exists() and not overwrite:
+        raise UserError(f"{plot_path}: exists; pass --overwrite or choose another --plot")
+    cfg = config_mod.preset(rig)
+    reports = [replay_report(rec, cfg) for rec in load_recordings(recording, sheet)]
+    if plot_path is not None:
+        plot_replay(reports, plot_path)
+    for r in reports:
+        r.pop("_series")
+    if as_json:
+        click.echo(json.dumps(reports[0] if len(reports) == 1 else reports, indent=2))
+        return
+    for r in reports:
+        label = f"{Path(r['file']).name}[{r['sheet']}]" if r["sheet"] else Path(r["file"]).name
+        for name, m in r["channels"].items():
+            extra = f", period error {m['period_error']:+.1%}" if "period_error" in m else ""
+            click.echo(f"{label} {name}: NRMSE {m['nrmse']}, corr {m['corr']}, "
+                       f"segment NRMSE {m['segment_nrmse']}{extra}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: turns user errors into one line and exit code 2."""
     try:

@@ -186,6 +186,22 @@ class CraneConfig(_Section):
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "paper-15kg": {"name": "paper-15kg", "container": {"mass": 15.0}},
+    # The lab rig of ../shared/rig-recordings (rig-parameters.json): measured trolley 2.0 kg,
+    # container 1.128 kg, g 9.81; the rig authors' fitted trolley and cable damping. A 2-D rig:
+    # the traverse is not driven. Its small load is taken as a point mass (its free swing
+    # matches the coupled point-mass period, recordings README). Twin x = recorded x + 0.3 m.
+    "lab-gantry-2d": {
+        "name": "lab-gantry-2d",
+        "rig": {"length": 1.9, "depth": 0.2, "height": 0.9},
+        "container": {"mass": 1.128, "size": (0.08, 0.08, 0.06)},
+        "masses": {"trolley": 2.0, "gantry": 0.0, "drive_l": 0.5},
+        "damping": {"D_x": 7.70, "D_y": 7.70, "D_l": 3.36, "sway": 0.0},
+        "limits": {"f_x": 60.0, "f_y": 20.0, "f_l": 60.0, "v_max": 0.6, "a_max": 1.5,
+                   "hoist_v_max": 0.3, "hoist_a_max": 1.0, "rope_min": 0.2, "rope_max": 0.75},
+        "sim": {"g": 9.81},
+        "rope_length": 0.45,
+        "point_mass": True,
+    },
 }
 
 

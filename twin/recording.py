@@ -39,11 +39,10 @@ CSV_COLUMNS = {
     "/hoist_motor_voltage/data": "hoist_voltage",
 }
 REQUIRED = ("trolley_position", "rope_length", "sway_angle")
-#: Sign that maps the lab rig's sway_angle onto our theta_x. Established by :func:`sway_sign` on
-#: the closed-loop transfer recording (three large, clean accelerations): +1, the rig already
-#: measures the load's lag as negative. Short stick-slip steps are too noisy to decide it
-#: (the estimator gives +1, -1, +1 on the three trolley-step trials), so one rig-wide sign.
-RIG_SWAY_SIGN = 1.0
+#: Sign that maps the lab rig's sway_angle onto our theta_x, established by :func:`sway_sign`:
+#: -1 on the closed-loop transfer and on all three trolley-step trials (the rig counts the
+#: load's lag behind an accelerating trolley as positive).
+RIG_SWAY_SIGN = -1.0
 #: Above this share of impossible samples a column is in the wrong unit, not glitching.
 MAX_IMPOSSIBLE_FRACTION = 0.2
 #: Physically possible ranges; a sample outside is a sensor glitch, repaired by interpolation.
@@ -216,23 +215,29 @@ def load_recordings(path: str | Path, sheet: str | None = None) -> list[Recordin
 
 
 def sway_sign(rec: Recording) -> float:
-    """+1 if the rig's sway angle already follows our theta_x convention, else -1.
+    """+1 if the rig's sway angle follows our theta_x convention, else -1, from the data.
 
-    Established from the data: when the trolley accelerates the load lags behind it, so in our
-    convention (theta_x > 0: load ahead of the trolley in +x, Eqs. 1-3) theta_x and the
-    trolley's acceleration have opposite signs over the accelerating phases.
+    Our theta_x > 0 puts the load ahead of the trolley in +x (Eqs. 1-3), so accelerating the
+    trolley swings the load negative first. The recorded trolley motion drives a linearised
+    pendulum (Eq. 11 with the recorded rope length, l theta'' + g theta = -x''); the sign that
+    makes the recorded sway correlate positively with that response is the rig's convention.
     """
-    t, x = rec.t, rec.channels["trolley_position"]
-    th = rec.channels["sway_angle"]
-    grid = np.arange(0.0, rec.duration, 0.01)
-    xs = np.interp(grid, t, x)
-    kernel = np.ones(15) / 15
-    acc = np.gradient(np.gradient(np.convolve(xs, kernel, "same"), grid), grid)
-    acc = np.convolve(acc, kernel, "same")
-    ths = np.interp(grid, t, th) - np.median(th)
-    strong = np.abs(acc) >= np.percentile(np.abs(acc), 90)  # the accelerating phases only
-    corr = float(np.sum(acc[strong] * ths[strong]))
-    return -1.0 if corr > 0 else 1.0
+    grid = np.arange(rec.t[0], rec.t[-1], 0.002)
+    k = np.ones(25) / 25
+    x = np.convolve(np.pad(np.interp(grid, rec.t, rec.channels["trolley_position"]), 12,
+                           mode="edge"), k, "valid")
+    acc = np.gradient(np.gradient(x, grid), grid)
+    length = np.interp(grid, rec.t, rec.channels["rope_length"])
+    theta = omega = 0.0
+    response = np.empty(len(grid))
+    dt = 0.002
+    for n in range(len(grid)):  # semi-implicit Euler: stable for the 1-2 s swing at 2 ms
+        omega += dt * (-(9.81 * theta + acc[n]) / length[n])
+        theta += dt * omega
+        response[n] = theta
+    recorded = np.interp(grid, rec.t, rec.channels["sway_angle"])
+    recorded = recorded - np.median(recorded)
+    return 1.0 if float(np.sum(response * recorded)) >= 0 else -1.0
 
 
 def to_states(rec: Recording, sign: float) -> list[dict[str, float]]:

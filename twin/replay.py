@@ -1,0 +1,175 @@
+"""Kinematic replay of a rig recording in the twin, and the fit measures.
+
+The twin's trolley and hoist are servoed along the recorded trolley position and rope length
+(stiff PD plus the recorded acceleration as feed-forward); the physics makes the sway, which is
+compared with the recorded one. Measures per channel: NRMSE (RMS error over the recorded
+signal's standard deviation), correlation, and for the sway the error of the dominant period.
+
+Mapping (rig -> twin): x = trolley_position + X_OFFSET (the rig's zero sits at its end stop),
+l = cable_length, theta_x = RIG_SWAY_SIGN * sway_angle; y and theta_y are not recorded.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twin.config import CraneConfig, preset
+from twin.crane import make_physics
+from twin.recording import RIG_SWAY_SIGN, Recording
+
+X_OFFSET = 0.3
+#: Servo bandwidth of the replayed axes [rad/s] and its damping ratio.
+SERVO_OMEGA, SERVO_ZETA = 60.0, 1.0
+
+
+#: Below this standard deviation a channel does not move (encoder resolution): no NRMSE.
+STILL = 2e-3
+
+
+def nrmse(sim: np.ndarray, rec: np.ndarray) -> float | None:
+    """RMS of (sim - rec) over the standard deviation of rec; None for a channel that barely
+    moves (its standard deviation is quantisation, and the ratio would mean nothing)."""
+    sd = float(np.std(rec))
+    return float(np.sqrt(np.mean((sim - rec) ** 2)) / sd) if sd > STILL else None
+
+
+def correlation(sim: np.ndarray, rec: np.ndarray) -> float | None:
+    if np.std(sim) <= STILL / 10 or np.std(rec) <= STILL:
+        return None
+    return float(np.corrcoef(sim, rec)[0, 1])
+
+
+def dominant_period(t: np.ndarray, y: np.ndarray) -> float:
+    """Period [s] of the strongest spectral peak (0.3 - 5 Hz), parabolic-interpolated."""
+    dt = float(np.median(np.diff(t)))
+    grid = np.arange(t[0], t[-1], dt)
+    v = np.interp(grid, t, y)
+    v = (v - v.mean()) * np.hanning(len(v))
+    n = 8 * len(v)
+    spec = np.abs(np.fft.rfft(v, n))
+    freqs = np.fft.rfftfreq(n, dt)
+    band = (freqs > 0.3) & (freqs < 5.0)
+    k = int(np.flatnonzero(band)[np.argmax(spec[band])])
+    a, b, c = spec[k - 1], spec[k], spec[k + 1]
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    return float(1.0 / ((k + shift) * (freqs[1] - freqs[0])))
+
+
+def _smoothed(t: np.ndarray, y: np.ndarray, grid: np.ndarray, width: int = 7):
+    v = np.interp(grid, t, y)
+    k = np.ones(width) / width
+    v_s = np.convolve(np.pad(v, width // 2, mode="edge"), k, "valid")
+    vd = np.gradient(v_s, grid)
+    vdd = np.gradient(np.convolve(np.pad(vd, width // 2, mode="edge"), k, "valid"), grid)
+    return v, vd, vdd
+
+
+def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
+                     t_range: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Replay ``rec`` (optionally only t_range) and return the simulated and recorded channels
+    on the control grid plus the fit measures."""
+    cfg = cfg or preset("lab-gantry-2d")
+    t_all = rec.t
+    lo, hi = t_range or (float(t_all[0]), float(t_all[-1]))
+    T = cfg.sim.control_period
+    grid = np.arange(lo, hi, T)
+    x, xd, xdd = _smoothed(t_all, rec.channels["trolley_position"] + X_OFFSET, grid)
+    l, ld, ldd = _smoothed(t_all, rec.channels["rope_length"], grid)
+    th_rec = RIG_SWAY_SIGN * np.interp(grid, t_all, rec.channels["sway_angle"])
+    th_d = np.gradient(th_rec, grid)
+    physics = make_physics(cfg)
+    physics.set_q([x[0], cfg.rig.depth / 2, l[0], th_rec[0], 0.0],
+                  [xd[0], 0.0, ld[0], th_d[0], 0.0])
+    m, g = cfg.container.mass, cfg.sim.g
+    mass_x = cfg.M_x + m
+    mass_l = cfg.M_l + m
+    kp_x, kd_x = mass_x * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_x * SERVO_OMEGA
+    kp_l, kd_l = mass_l * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_l * SERVO_OMEGA
+    sim = np.zeros((len(grid), 3))
+    for k in range(len(grid)):
+        q, qd = physics.q(), physics.q_dot()
+        sim[k] = (q[0], q[2], q[3])
+        f_x = mass_x * xdd[k] + kp_x * (x[k] - q[0]) + kd_x * (xd[k] - qd[0])
+        f_l = mass_l * ldd[k] - m * g + kp_l * (l[k] - q[2]) + kd_l * (ld[k] - qd[2])
+        physics.data.ctrl[:] = [f_x, 0.0, f_l]
+        physics.step(cfg.sim.substeps)
+    out = {"t": grid, "sim": sim, "recorded": np.stack([x, l, th_rec], axis=1)}
+    out["channels"] = {}
+    for i, name in enumerate(("trolley_position", "rope_length", "sway_angle")):
+        out["channels"][name] = {"nrmse": nrmse(sim[:, i], out["recorded"][:, i]),
+                                 "corr": correlation(sim[:, i], out["recorded"][:, i])}
+    p_sim, p_rec = dominant_period(grid, sim[:, 2]), dominant_period(grid, th_rec)
+    out["channels"]["sway_angle"].update(
+        period_s=p_sim, recorded_period_s=p_rec, period_error=(p_sim - p_rec) / p_rec)
+    return out
+
+
+def move_segments(rec: Recording, speed: float = 0.03, min_gap: float = 1.0) -> list[tuple[float, float]]:
+    """Time spans from one move's start to the next's (the last to the end of the record)."""
+    grid = np.arange(rec.t[0], rec.t[-1], 0.01)
+    _, v, _ = _smoothed(rec.t, rec.channels["trolley_position"], grid, width=15)
+    _, vl, _ = _smoothed(rec.t, rec.channels["rope_length"], grid, width=15)
+    moving = (np.abs(v) > speed) | (np.abs(vl) > speed)
+    starts, last_move = [], -math.inf
+    for t, mv in zip(grid, moving):
+        if mv:
+            if t - last_move > min_gap:
+                starts.append(float(t))
+            last_move = t
+    starts = [max(float(rec.t[0]), s - 0.2) for s in starts] or [float(rec.t[0])]
+    ends = starts[1:] + [float(rec.t[-1])]
+    return [(a, b) for a, b in zip(starts, ends) if b - a > 2.0]
+
+
+def _r(v):
+    return None if v is None else round(float(v), 4)
+
+
+def replay_report(rec: Recording, cfg: CraneConfig | None = None) -> dict[str, Any]:
+    """The `cranetwin replay --json` object for one recording, kinematic mode."""
+    whole = kinematic_replay(rec, cfg)
+    segments = []
+    for a, b in move_segments(rec):
+        seg = kinematic_replay(rec, cfg, (a, b))
+        segments.append({"t0": round(a, 3), "t1": round(b, 3),
+                         **{k: {kk: _r(vv) for kk, vv in v.items()}
+                            for k, v in seg["channels"].items()}})
+    channels = {}
+    for name, m in whole["channels"].items():
+        seg_vals = [s[name]["nrmse"] for s in segments if s[name]["nrmse"] is not None]
+        channels[name] = {**{k: _r(v) for k, v in m.items()},
+                          "segment_nrmse": _r(float(np.mean(seg_vals))) if seg_vals else None}
+    return {"file": str(rec.source), "sheet": rec.sheet, "mode": "kinematic",
+            "channels": channels, "segments": segments, "_series": whole}
+
+
+def plot_replay(reports: list[dict[str, Any]], path) -> None:
+    """Recorded against simulated trolley position, rope length and sway, one column a trial."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, len(reports), figsize=(5 * len(reports), 7), squeeze=False,
+                             sharex="col")
+    labels = ("x [m]", "l [m]", "theta_x [deg]")
+    for col, r in enumerate(reports):
+        series = r["_series"]
+        t = series["t"]
+        for row in range(3):
+            ax = axes[row, col]
+            scale = 180 / math.pi if row == 2 else 1.0
+            ax.plot(t, series["recorded"][:, row] * scale, lw=1.0, label="recorded")
+            ax.plot(t, series["sim"][:, row] * scale, lw=1.0, label="twin")
+            ax.set_ylabel(labels[row])
+            ax.grid(alpha=0.3)
+        axes[0, col].set_title(f"{Path(r['file']).name} {r['sheet']}".strip(), fontsize=9)
+        axes[2, col].set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
