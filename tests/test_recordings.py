@@ -105,3 +105,26 @@ def test_kinematic_replay_of_the_trolley_steps(tmp_path, capsys):
         assert sway["corr"] > 0.3  # positive: the sign established from the data holds
         assert abs(sway["period_error"]) < 0.06  # simple-pendulum period, 3-4 % long
         assert "segment_nrmse" in sway
+
+
+def test_calibration_improves_the_fit_on_data_it_did_not_see(tmp_path, capsys):
+    import json
+
+    params = tmp_path / "params.toml"
+    steps = RIG / "trolley-step-pwm700-2024-06-08.xlsx"
+    assert main(["calibrate", str(steps), "--sheet", "Sheet1", "-o", str(params)]) == 0
+    text = params.read_text()
+    assert "sway_damping" in text and "length_offset" in text
+    capsys.readouterr()
+
+    def sway_nrmse(extra):
+        assert main(["replay", str(steps), "--sheet", "Sheet1_2", "--json", *extra]) == 0
+        return json.loads(capsys.readouterr().out)["channels"]["sway_angle"]["nrmse"]
+
+    before, after = sway_nrmse([]), sway_nrmse(["--params", str(params)])
+    assert after < 0.85 * before  # measured: 0.94 -> 0.64 (fit on two sheets)
+    assert main(["calibrate", str(steps), "--sheet", "Sheet1", "-o", str(params)]) == 2  # exists
+    wrong = tmp_path / "other.toml"
+    wrong.write_text('rig = "paper"\nsway_damping = 0.1\n')
+    assert main(["replay", str(steps), "--sheet", "Sheet1_2", "--params", str(wrong)]) == 2
+    assert "calibrated for 'paper'" in capsys.readouterr().err

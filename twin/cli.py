@@ -340,16 +340,20 @@ def import_cmd(recording, output, sheet, overwrite) -> None:
 @click.option("--json", "as_json", is_flag=True)
 @click.option("--plot", "plot_path", type=click.Path(path_type=Path),
               help="PNG overlaying recorded and simulated signals")
+@click.option("--params", "params_path", type=click.Path(path_type=Path),
+              help="params.toml from `cranetwin calibrate`")
 @click.option("--overwrite", is_flag=True)
-def replay(recording, rig, mode, sheet, as_json, plot_path, overwrite) -> None:
+def replay(recording, rig, mode, sheet, as_json, plot_path, params_path, overwrite) -> None:
     """Replay a rig recording in the twin and measure the fit (NRMSE, correlation, period)."""
+    from twin.calibrate import load_params
     from twin.recording import load_recordings
     from twin.replay import plot_replay, replay_report
 
     if plot_path is not None and plot_path.exists() and not overwrite:
         raise UserError(f"{plot_path}: exists; pass --overwrite or choose another --plot")
     cfg = config_mod.preset(rig)
-    reports = [replay_report(rec, cfg) for rec in load_recordings(recording, sheet)]
+    params = load_params(params_path, rig)
+    reports = [replay_report(rec, cfg, params) for rec in load_recordings(recording, sheet)]
     if plot_path is not None:
         plot_replay(reports, plot_path)
     for r in reports:
@@ -363,6 +367,31 @@ def replay(recording, rig, mode, sheet, as_json, plot_path, overwrite) -> None:
             extra = f", period error {m['period_error']:+.1%}" if "period_error" in m else ""
             click.echo(f"{label} {name}: NRMSE {m['nrmse']}, corr {m['corr']}, "
                        f"segment NRMSE {m['segment_nrmse']}{extra}")
+
+
+@cli.command()
+@click.argument("recordings", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--rig", default="lab-gantry-2d", show_default=True)
+@click.option("--sheet", help="only this sheet of each .xlsx")
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="params.toml")
+@click.option("--overwrite", is_flag=True)
+def calibrate(recordings, rig, sheet, output, overwrite) -> None:
+    """Fit sway damping and rope-length offset to recordings by least squares (kinematic replay)."""
+    from twin.calibrate import calibrate as run_calibration
+    from twin.calibrate import save_params
+    from twin.recording import load_recordings
+
+    if output.exists() and not overwrite:
+        raise UserError(f"{output}: exists; pass --overwrite or choose another -o")
+    cfg = config_mod.preset(rig)
+    recs = [rec for path in recordings for rec in load_recordings(path, sheet)]
+    result = run_calibration(recs, cfg, progress=lambda p: click.echo(
+        f"  damping {p.sway_damping:.4f} N m s/rad, offset {p.length_offset:+.4f} m", err=True))
+    save_params(result, output, rig, overwrite)
+    click.echo(f"sway damping {result['sway_damping']:.4f} +- {result['sway_damping_sd']:.4f} "
+               f"N m s/rad, length offset {result['length_offset']:+.4f} +- "
+               f"{result['length_offset_sd']:.4f} m; sway RMS {result['rms_before_rad']:.4f} -> "
+               f"{result['rms_after_rad']:.4f} rad on {len(recs)} recording(s); wrote {output}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ l = cable_length, theta_x = RIG_SWAY_SIGN * sway_angle; y and theta_y are not re
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -68,17 +69,28 @@ def _smoothed(t: np.ndarray, y: np.ndarray, grid: np.ndarray, width: int = 7):
     return v, vd, vdd
 
 
+@dataclass(frozen=True)
+class RigParams:
+    """Calibrated corrections (``cranetwin calibrate``): hinge damping of the sway [N m s/rad]
+    and an offset added to the recorded rope length [m] (pivot and load-centre geometry the
+    encoder does not see)."""
+
+    sway_damping: float = 0.0
+    length_offset: float = 0.0
+
+
 def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
-                     t_range: tuple[float, float] | None = None) -> dict[str, Any]:
+                     t_range: tuple[float, float] | None = None,
+                     params: RigParams = RigParams()) -> dict[str, Any]:
     """Replay ``rec`` (optionally only t_range) and return the simulated and recorded channels
     on the control grid plus the fit measures."""
-    cfg = cfg or preset("lab-gantry-2d")
+    cfg = (cfg or preset("lab-gantry-2d")).with_overrides(damping={"sway": params.sway_damping})
     t_all = rec.t
     lo, hi = t_range or (float(t_all[0]), float(t_all[-1]))
     T = cfg.sim.control_period
     grid = np.arange(lo, hi, T)
     x, xd, xdd = _smoothed(t_all, rec.channels["trolley_position"] + X_OFFSET, grid)
-    l, ld, ldd = _smoothed(t_all, rec.channels["rope_length"], grid)
+    l, ld, ldd = _smoothed(t_all, rec.channels["rope_length"] + params.length_offset, grid)
     th_rec = RIG_SWAY_SIGN * np.interp(grid, t_all, rec.channels["sway_angle"])
     th_d = np.gradient(th_rec, grid)
     physics = make_physics(cfg)
@@ -97,7 +109,8 @@ def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
         f_l = mass_l * ldd[k] - m * g + kp_l * (l[k] - q[2]) + kd_l * (ld[k] - qd[2])
         physics.data.ctrl[:] = [f_x, 0.0, f_l]
         physics.step(cfg.sim.substeps)
-    out = {"t": grid, "sim": sim, "recorded": np.stack([x, l, th_rec], axis=1)}
+    out = {"t": grid, "sim": sim - [0.0, params.length_offset, 0.0],
+           "recorded": np.stack([x, l - params.length_offset, th_rec], axis=1)}
     out["channels"] = {}
     for i, name in enumerate(("trolley_position", "rope_length", "sway_angle")):
         out["channels"][name] = {"nrmse": nrmse(sim[:, i], out["recorded"][:, i]),
@@ -129,12 +142,13 @@ def _r(v):
     return None if v is None else round(float(v), 4)
 
 
-def replay_report(rec: Recording, cfg: CraneConfig | None = None) -> dict[str, Any]:
+def replay_report(rec: Recording, cfg: CraneConfig | None = None,
+                  params: RigParams = RigParams()) -> dict[str, Any]:
     """The `cranetwin replay --json` object for one recording, kinematic mode."""
-    whole = kinematic_replay(rec, cfg)
+    whole = kinematic_replay(rec, cfg, params=params)
     segments = []
     for a, b in move_segments(rec):
-        seg = kinematic_replay(rec, cfg, (a, b))
+        seg = kinematic_replay(rec, cfg, (a, b), params)
         segments.append({"t0": round(a, 3), "t1": round(b, 3),
                          **{k: {kk: _r(vv) for kk, vv in v.items()}
                             for k, v in seg["channels"].items()}})
@@ -144,6 +158,7 @@ def replay_report(rec: Recording, cfg: CraneConfig | None = None) -> dict[str, A
         channels[name] = {**{k: _r(v) for k, v in m.items()},
                           "segment_nrmse": _r(float(np.mean(seg_vals))) if seg_vals else None}
     return {"file": str(rec.source), "sheet": rec.sheet, "mode": "kinematic",
+            "params": {"sway_damping": params.sway_damping, "length_offset": params.length_offset},
             "channels": channels, "segments": segments, "_series": whole}
 
 
