@@ -1,6 +1,5 @@
 """Yard moves flown in the physics: planned path tracked with no container-stack contact."""
 
-import json
 
 import numpy as np
 import pytest
