@@ -37,7 +37,7 @@ from torch import nn
 
 from controllers.base import ControllerConfigError, PlantInfo
 from controllers.nn_predictor import CranePredictor
-from controllers.pid2dof import GAIN_NAMES, IncrementalLoop, TwoDofGains, TwoDofPid
+from controllers.pid2dof import GAIN_NAMES, IncrementalLoop, LoopGains, TwoDofGains, TwoDofPid
 
 N_FEATURES = 15
 HIDDEN = 38
@@ -201,9 +201,7 @@ class NnpPid:
         return u
 
     @staticmethod
-    def _loop_gains(gains: np.ndarray, loop: int):
-        from controllers.pid2dof import LoopGains
-
+    def _loop_gains(gains: np.ndarray, loop: int) -> LoopGains:
         return LoopGains(*gains[5 * loop: 5 * loop + 5].tolist())
 
     def _learn(self, pred: dict[str, torch.Tensor], u_l: torch.Tensor, pos) -> None:

@@ -172,20 +172,17 @@ def run_episode(
     steps = 0
     limit = env._step_limit * env.control_timestep()  # private in dm_control; progress only
     task = env.task
-    yard_move = hasattr(task, "path_message")
+    # Optional task-log protocol (see twin/yard_task.py): extra metadata, topics and records.
+    step_messages = getattr(task, "step_messages", None)
     with RunLog(log_path, overwrite=overwrite) as log:
         meta = run_metadata(eff_cfg, task_name, controller, seed, task.wind)
-        if yard_move:
-            meta.update(task.metadata())
+        meta.update(getattr(task, "run_metadata", dict)())
         log.metadata(METADATA_RUN, meta)
-        stacks = []
-        if yard_move:
-            stacks = [(((b[0] + b[3]) / 2, (b[1] + b[4]) / 2, (b[2] + b[5]) / 2),
-                       (b[3] - b[0], b[4] - b[1], b[5] - b[2])) for b in task.plan.yard.stack_boxes()]
-            for topic, schema in task.log_topics.items():
-                log.add_topic(topic, schema)
-            log.write("/planner/path", 0.0, task.path_message())
-        log.write("/scene", 0.0, rig_scene(0.0, eff_cfg, stacks))
+        for topic, schema in getattr(task, "log_topics", {}).items():
+            log.add_topic(topic, schema)
+        for topic, payload in getattr(task, "initial_messages", dict)().items():
+            log.write(topic, 0.0, payload)
+        log.write("/scene", 0.0, rig_scene(0.0, eff_cfg, getattr(task, "scene_boxes", list)()))
         step_log = _StepLogger(log, physics, rope_every)
         step_log.state(timestep.observation)
         extra = getattr(controller, "extra_topics", {})
@@ -208,8 +205,9 @@ def run_episode(
                 if extra:
                     for topic, payload in controller.extra_messages().items():
                         log.write(topic, t_cmd, {"t": t_cmd, **payload})
-                if yard_move:
-                    log.write("/yard/contacts", state[0], {"t": state[0], "count": task.contacts})
+                if step_messages is not None:
+                    for topic, payload in step_messages(state[0]).items():
+                        log.write(topic, state[0], payload)
                 problem = _check_state(state, eff_cfg)
                 if problem:
                     raise DivergenceError(problem, state[0])
@@ -221,8 +219,8 @@ def run_episode(
             log.close("diverged", message=str(exc), t=exc.time, steps=steps)
             exc.log_path = Path(log_path)
             raise
-        if yard_move:
-            log.metadata("cranetwin.yard", {"contacts": task.contacts})
+        for name, record in getattr(task, "final_metadata", dict)().items():
+            log.metadata(name, record)
     return RunResult(Path(log_path), "complete", steps, float(physics.data.time),
                      time.perf_counter() - wall0)
 

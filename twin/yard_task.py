@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 from dm_control.rl import control
 
@@ -79,6 +80,47 @@ def _stacked_slots(yard: Yard) -> list[tuple[int, int]]:
     return [(b, r) for b in range(yard.bays) for r in range(yard.rows) if yard.tiers[b, r]]
 
 
+class YardPhysics(Physics):
+    """Physics that checks MuJoCo's contact list after every physics step, not only at the
+    control instants a task sees: a touch shorter than a control period is still counted."""
+
+    contact_watch = None  # (container geom, stack geoms, [(exempt geom, t_from, t_to)])
+    contacts = 0
+
+    def step(self, nstep: int = 1) -> None:
+        # dm_control's step, unrolled so the contact list can be read after every mj_step; the
+        # same calls in the same order, so the physics is bit-identical to the plain step.
+        if self.contact_watch is None:
+            super().step(nstep)
+            return
+        m, d = self.model.ptr, self.data.ptr
+        with self.check_invalid_state():
+            rest = nstep
+            if self.legacy_step and self.model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+                mujoco.mj_step2(m, d)
+                self._count_contacts()
+                rest -= 1
+            for _ in range(rest):
+                mujoco.mj_step(m, d)
+                self._count_contacts()
+            if self.legacy_step:
+                mujoco.mj_step1(m, d)
+
+    def _count_contacts(self) -> None:
+        data = self.data
+        if not data.ncon:
+            return
+        container, stacks, exempt = self.contact_watch
+        t = data.time
+        for c in data.contact[: data.ncon]:
+            pair = {int(c.geom1), int(c.geom2)}
+            if container not in pair:
+                continue
+            for stack in pair & stacks:
+                if not any(stack == g and lo <= t <= hi for g, lo, hi in exempt):
+                    self.contacts += 1
+
+
 def make_yard_physics(cfg: CraneConfig, yard: Yard) -> Physics:
     root = build_mjcf(cfg)
     add_stacks(root, yard)
@@ -86,7 +128,7 @@ def make_yard_physics(cfg: CraneConfig, yard: Yard) -> Physics:
     span = max(cfg.rig.depth, 3 * cfg.container.size[2])
     root.find("body", "gantry").add("camera", name="gantry_view", pos=[0, -4 * span, 0.0],
                                     xyaxes=[1, 0, 0, 0, 0.35, 1])
-    return Physics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    return YardPhysics.from_xml_string(root.to_xml_string(), assets=root.get_assets())
 
 
 class YardTransferTask(CraneTask):
@@ -99,39 +141,32 @@ class YardTransferTask(CraneTask):
         start = self._crane_coords(path.knots[0])
         target = self._crane_coords(path.knots[-1])
         super().__init__(cfg, start=start, target=target, wind=wind or Wind(p=0.0), random=random)
-        self.contacts = 0
-        self._stack_geoms: set[int] = set()
+        self._physics: YardPhysics | None = None
+
+    @property
+    def contacts(self) -> int:
+        """Container-stack contacts so far, counted at every physics step."""
+        return self._physics.contacts if self._physics is not None else 0
 
     def _crane_coords(self, centre) -> tuple[float, float, float]:
         return (float(centre[0]), float(centre[1]), self.pivot_z - float(centre[2]) - self.cfg.container.size[2] / 2)
 
-    def initialize_episode(self, physics: Physics) -> None:
+    def initialize_episode(self, physics: YardPhysics) -> None:
         model = physics.model
-        self._container_geom = model.name2id("container", "geom")
         # The container sits on its source stack while it is lifted off (the first, vertical
         # leg) and on the destination stack while it is set down (the last leg): those touches
         # are the job. Any other touch of any stack is a collision.
         names = [model.id2name(i, "geom") or "" for i in range(model.ngeom)]
         ids = {n: i for i, n in enumerate(names)}
-        self._stack_geoms = {i for n, i in ids.items() if n.startswith("stack_")}
+        stacks = {i for n, i in ids.items() if n.startswith("stack_")}
         (sb, sr, _), (db, dr, _) = self.plan.source, self.plan.destination
         legs = self.path.legs
-        self._exempt = [(ids.get(f"stack_{sb}_{sr}"), -math.inf, legs[1][0] if len(legs) > 1 else math.inf),
-                        (ids.get(f"stack_{db}_{dr}"), legs[-1][0], math.inf)]
+        exempt = [(ids.get(f"stack_{sb}_{sr}"), -math.inf, legs[1][0] if len(legs) > 1 else math.inf),
+                  (ids.get(f"stack_{db}_{dr}"), legs[-1][0], math.inf)]
         super().initialize_episode(physics)
-        self.contacts = 0
-
-    def after_step(self, physics: Physics) -> None:
-        data = physics.data
-        t = data.time
-        for c in data.contact[: data.ncon]:
-            pair = {int(c.geom1), int(c.geom2)}
-            if self._container_geom not in pair:
-                continue
-            for stack in pair & self._stack_geoms:
-                if not any(stack == g and lo <= t <= hi for g, lo, hi in self._exempt):
-                    self.contacts += 1
-        super().after_step(physics)
+        physics.contact_watch = (model.name2id("container", "geom"), stacks, exempt)
+        physics.contacts = 0
+        self._physics = physics
 
     # -- what the run log carries for a yard move ---------------------------------------------
     log_topics = {
@@ -155,8 +190,24 @@ class YardTransferTask(CraneTask):
                 "reference": [[round(float(t), 3), *np.round(self.path.sample(t)[0], 6).tolist()]
                               for t in times]}
 
-    def metadata(self) -> dict[str, Any]:
+    # The runner's task-log protocol: metadata, extra topics, scene boxes, per-step and final
+    # records. A task without these methods logs nothing extra.
+    def run_metadata(self) -> dict[str, Any]:
         return {"yard": self.yard_record, "plan": self.plan.as_json()}
+
+    def scene_boxes(self) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+        """Stacks as (centre, size) for the Foxglove scene."""
+        return [(((b[0] + b[3]) / 2, (b[1] + b[4]) / 2, (b[2] + b[5]) / 2),
+                 (b[3] - b[0], b[4] - b[1], b[5] - b[2])) for b in self.plan.yard.stack_boxes()]
+
+    def initial_messages(self) -> dict[str, dict[str, Any]]:
+        return {"/planner/path": self.path_message()}
+
+    def step_messages(self, t: float) -> dict[str, dict[str, Any]]:
+        return {"/yard/contacts": {"t": t, "count": self.contacts}}
+
+    def final_metadata(self) -> dict[str, dict[str, Any]]:
+        return {"cranetwin.yard": {"contacts": self.contacts}}
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         obs = super().get_observation(physics)
