@@ -40,9 +40,22 @@ def test_multi_sheet_workbook_and_impossible_values():
         load_recordings(RIG / "hoist-extend-step-pwm250-2024-06-08.xlsx", sheet="Trial9")
 
 
-def test_plotjuggler_sway_in_an_unknown_unit_is_refused():
+def test_plotjuggler_units_and_names_are_repaired_and_reported():
+    (rec,) = load_recordings(RIG / "plotjuggler-step-pwm700.csv")
+    text = " | ".join(rec.repairs)
+    assert "sway_angle: 61% of samples beyond 1.2 rad" in text and "degrees" in text
+    assert "hoist_voltage: values to 798 are PWM counts" in text
+    assert np.abs(rec.channels["sway_angle"]).max() == pytest.approx(np.radians(6.1), abs=2e-3)
+    assert "pwm_trolley" in rec.channels and "hoist_voltage" not in rec.channels
+
+
+def test_a_column_in_an_unknown_unit_is_refused(tmp_path):
+    path = tmp_path / "pj.csv"
+    rows = ["__time,/cable_length/data,/sway_angle/data,/trolley_position/data"]
+    rows += [f"{0.01 * i:.2f},0.45,{200 * np.sin(i / 5):.3f},0.1" for i in range(60)]
+    path.write_text("\n".join(rows) + "\n")
     with pytest.raises(UserError, match="sway_angle.*not in the expected unit"):
-        load_recordings(RIG / "plotjuggler-step-pwm700.csv")
+        load_recordings(path)
 
 
 def test_synthetic_csv_repairs_are_reported(tmp_path):
@@ -112,7 +125,8 @@ def test_calibration_improves_the_fit_on_data_it_did_not_see(tmp_path, capsys):
 
     params = tmp_path / "params.toml"
     steps = RIG / "trolley-step-pwm700-2024-06-08.xlsx"
-    assert main(["calibrate", str(steps), "--sheet", "Sheet1", "-o", str(params)]) == 0
+    assert main(["calibrate", str(steps), "--sheet", "Sheet1", "--stage", "kinematic",
+                 "-o", str(params)]) == 0
     text = params.read_text()
     assert "sway_damping" in text and "length_offset" in text
     capsys.readouterr()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import re
 from pathlib import Path
 
 import click
@@ -37,26 +39,39 @@ def import_cmd(recording, output, sheet, overwrite) -> None:
 @click.command()
 @click.argument("recording", type=click.Path(path_type=Path))
 @click.option("--rig", default="lab-gantry-2d", show_default=True, help="crane preset of the rig")
-@click.option("--mode", default="kinematic", show_default=True, type=click.Choice(["kinematic"]),
-              help="kinematic: servo trolley and hoist along the recording, compare the sway")
+@click.option("--mode", default="kinematic", show_default=True,
+              type=click.Choice(["kinematic", "command"]),
+              help="kinematic: servo trolley and hoist along the recording, compare the sway; "
+                   "command: drive the twin by the recorded PWM through the drive model")
 @click.option("--sheet", help="only this sheet of an .xlsx (default: every sheet)")
 @click.option("--json", "as_json", is_flag=True)
 @click.option("--plot", "plot_path", type=click.Path(path_type=Path),
               help="PNG overlaying recorded and simulated signals")
 @click.option("--params", "params_path", type=click.Path(path_type=Path),
               help="params.toml from `cranetwin calibrate`")
+@click.option("-o", "--output", type=click.Path(path_type=Path),
+              help="replay.mcap (twin and recording); several sheets give OUT_<sheet>.mcap")
 @click.option("--overwrite", is_flag=True)
-def replay(recording, rig, mode, sheet, as_json, plot_path, params_path, overwrite) -> None:
+def replay(recording, rig, mode, sheet, as_json, plot_path, params_path, output,
+           overwrite) -> None:
     """Replay a rig recording in the twin and measure the fit (NRMSE, correlation, period)."""
     from twin.calibrate import load_params
+    from twin.mcap_log import check_log_path
     from twin.recording import load_recordings
-    from twin.replay import plot_replay, replay_report
+    from twin.replay import plot_replay, replay_report, write_replay_mcap
 
     if plot_path is not None and plot_path.exists() and not overwrite:
         raise UserError(f"{plot_path}: exists; pass --overwrite or choose another --plot")
     cfg = config_mod.preset(rig)
     params = load_params(params_path, rig)
-    reports = [replay_report(rec, cfg, params) for rec in load_recordings(recording, sheet)]
+    recs = load_recordings(recording, sheet)
+    outs = [] if output is None else [output] if len(recs) == 1 else [
+        output.with_name(f"{output.stem}_{r.sheet}{output.suffix}") for r in recs]
+    for out in outs:  # refuse before any work
+        check_log_path(out, overwrite)
+    reports = [replay_report(rec, cfg, params, mode) for rec in recs]
+    for report, out in zip(reports, outs):
+        write_replay_mcap(report, out, overwrite)
     if plot_path is not None:
         plot_replay(reports, plot_path)
     for r in reports:
@@ -72,26 +87,67 @@ def replay(recording, rig, mode, sheet, as_json, plot_path, params_path, overwri
                        f"segment NRMSE {m['segment_nrmse']}{extra}")
 
 
+def _recordings_of(path: Path, sheet: str | None):
+    """FILE, or FILE[SHEET] (the label replay prints) for one sheet of a workbook."""
+    from twin.recording import load_recordings
+
+    match = re.fullmatch(r"(.+)\[([^\]]+)\]", str(path))
+    if match and not path.exists():
+        if sheet is not None:
+            raise UserError(f"{path}: give the sheet either as FILE[SHEET] or with --sheet")
+        return load_recordings(match.group(1), match.group(2))
+    return load_recordings(path, sheet)
+
+
 @click.command()
 @click.argument("recordings", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--rig", default="lab-gantry-2d", show_default=True)
-@click.option("--sheet", help="only this sheet of each .xlsx")
+@click.option("--sheet", help="only this sheet of each .xlsx (or name one as FILE[SHEET])")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path), help="params.toml")
 @click.option("--overwrite", is_flag=True)
-def calibrate(recordings, rig, sheet, output, overwrite) -> None:
-    """Fit sway damping and rope-length offset to recordings by least squares (kinematic replay)."""
+@click.option("--max-evaluations", default=100, show_default=True, type=click.IntRange(4, 10000),
+              help="cap on replays the trolley drive fit may run")
+@click.option("--stage", default="all", show_default=True,
+              type=click.Choice(["all", "kinematic", "drive"]),
+              help="kinematic: sway damping and rope offset; drive: the motor constants")
+def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage) -> None:
+    """Fit the twin to recordings by least squares: sway damping and rope-length offset
+    (kinematic replay), then the drive constants (command replay)."""
     from twin.calibrate import calibrate as run_calibration
-    from twin.calibrate import save_params
+    from twin.calibrate import calibrate_drive, save_params
     from twin.recording import load_recordings
+    from twin.replay import RigParams
 
     if output.exists() and not overwrite:
         raise UserError(f"{output}: exists; pass --overwrite or choose another -o")
     cfg = config_mod.preset(rig)
-    recs = [rec for path in recordings for rec in load_recordings(path, sheet)]
-    result = run_calibration(recs, cfg, progress=lambda p: click.echo(
-        f"  damping {p.sway_damping:.4f} N m s/rad, offset {p.length_offset:+.4f} m", err=True))
+    recs = [rec for path in recordings for rec in _recordings_of(path, sheet)]
+    if stage == "drive":
+        result = {"sway_damping": 0.0, "sway_damping_sd": math.nan, "length_offset": 0.0,
+                  "length_offset_sd": math.nan, "rms_before_rad": math.nan,
+                  "rms_after_rad": math.nan, "recordings": [r.label for r in recs]}
+    else:
+        result = run_calibration(recs, cfg, progress=lambda p: click.echo(
+            f"  damping {p.sway_damping:.4f} N m s/rad, offset {p.length_offset:+.4f} m",
+            err=True))
+        click.echo(f"sway damping {result['sway_damping']:.4f} +- "
+                   f"{result['sway_damping_sd']:.4f} N m s/rad, length offset "
+                   f"{result['length_offset']:+.4f} +- {result['length_offset_sd']:.4f} m; sway "
+                   f"RMS {result['rms_before_rad']:.4f} -> {result['rms_after_rad']:.4f} rad")
+    if stage != "kinematic":
+        steps = iter(range(1, 10**6))
+        fit = calibrate_drive(recs, cfg, RigParams(result["sway_damping"],
+                                                   result["length_offset"]), max_evaluations,
+                              progress=lambda axis, d: click.echo(
+                                  f"  drive fit {axis} evaluation {next(steps)}", err=True))
+        result["drive"], result["drive_fit"] = fit.pop("drive"), fit
+        for key, unit in (("trolley_rms", "trolley position"), ("rope_rms", "rope length")):
+            if f"{key}_before_m" in fit:
+                click.echo(f"{unit} RMS {fit[f'{key}_before_m']:.4f} -> "
+                           f"{fit[f'{key}_after_m']:.4f} m (rig authors' drive -> fitted)")
+        for name in ("force_per_volt", "drive_damping", "coulomb", "drive_mass",
+                     "rope_speed_per_volt", "hoist_dead_band", "hoist_lag"):
+            if name in fit:
+                click.echo(f"  {name} = {fit[name]:.4g} +- {fit[name + '_sd']:.2g}")
     save_params(result, output, rig, overwrite)
-    click.echo(f"sway damping {result['sway_damping']:.4f} +- {result['sway_damping_sd']:.4f} "
-               f"N m s/rad, length offset {result['length_offset']:+.4f} +- "
-               f"{result['length_offset_sd']:.4f} m; sway RMS {result['rms_before_rad']:.4f} -> "
-               f"{result['rms_after_rad']:.4f} rad on {len(recs)} recording(s); wrote {output}")
+    click.echo(f"{len(recs)} recording(s); wrote {output}")

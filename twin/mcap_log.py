@@ -39,8 +39,8 @@ FLUSH_SIM_SECONDS = 0.5
 FLUSH_WALL_SECONDS = 1.0
 
 
-def open_for_writing(path: Path, overwrite: bool):
-    """Open ``path`` for a new log; refuse an existing file unless ``overwrite``."""
+def check_log_path(path: Path, overwrite: bool) -> None:
+    """Refuse, before any work, a log path that :func:`open_for_writing` would refuse."""
     path = Path(path)
     if path.suffix != ".mcap":
         raise UserError(f"{path}: a log must end in .mcap; name it e.g. {path.with_suffix('.mcap')}")
@@ -48,6 +48,12 @@ def open_for_writing(path: Path, overwrite: bool):
         raise UserError(f"{path}: is a directory; give a file name ending in .mcap")
     if path.exists() and not overwrite:
         raise UserError(f"{path}: exists; pass --overwrite to replace it or choose another -o")
+
+
+def open_for_writing(path: Path, overwrite: bool):
+    """Open ``path`` for a new log; refuse an existing file unless ``overwrite``."""
+    path = Path(path)
+    check_log_path(path, overwrite)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         return open(path, "wb" if overwrite else "xb")

@@ -83,6 +83,7 @@ def _repair(rec: Recording) -> Recording:
         rec.repairs.append(f"{int(dup.sum())} duplicate timestamp(s): later sample dropped")
         t = t[keep]
         rec.channels = {k: v[keep] for k, v in rec.channels.items()}
+    _fix_units(rec)
     for name, values in list(rec.channels.items()):
         finite = np.isfinite(values)
         if not finite.any():
@@ -111,6 +112,49 @@ def _repair(rec: Recording) -> Recording:
         raise UserError(f"{rec.label}: column '{missing[0]}' has no data; a recording needs "
                         f"{', '.join(REQUIRED)}")
     return rec
+
+
+#: Above this a "voltage" is not one: the rig's driver rail is 13.3 V.
+MAX_VOLTS = 30.0
+
+
+def _fix_units(rec: Recording) -> None:
+    """Columns logged in another unit or under another name, recognised from their values.
+
+    - A sway angle that runs smoothly past 1.2 rad on many samples but stays within 90 is in
+      degrees (the PlotJuggler export: +-6.1 for the +-0.1 rad the xlsx logger shows for the
+      same PWM-700 step); it is converted.
+    - A motor voltage far above the rail is PWM counts. The PlotJuggler export's
+      /hoist_motor_voltage runs 0-798 while the rope is still and leads the trolley voltage as
+      the trolley PWM does in the xlsx trials; it is relabelled ``pwm_trolley`` when it matches
+      the trolley voltage, otherwise dropped.
+    """
+    sway = rec.channels.get("sway_angle")
+    if sway is not None and np.isfinite(sway).any():
+        finite = sway[np.isfinite(sway)]
+        beyond = float(np.mean(np.abs(finite) > PLAUSIBLE["sway_angle"][1]))
+        if beyond > MAX_IMPOSSIBLE_FRACTION and np.max(np.abs(finite)) < 90.0:
+            rec.channels["sway_angle"] = np.radians(sway)
+            rec.repairs.append(
+                f"column sway_angle: {beyond:.0%} of samples beyond 1.2 rad, all within "
+                f"+-{np.max(np.abs(finite)):.1f}: read as degrees and converted to rad")
+    for name in ("hoist_voltage", "trolley_voltage"):
+        v = rec.channels.get(name)
+        if v is None or not np.isfinite(v).any() or np.nanmax(np.abs(v)) <= MAX_VOLTS:
+            continue
+        other = rec.channels.get("trolley_voltage" if name == "hoist_voltage" else "hoist_voltage")
+        del rec.channels[name]
+        match = (other is not None and "pwm_trolley" not in rec.channels
+                 and name == "hoist_voltage" and np.nanstd(other) > 0
+                 and np.corrcoef(np.nan_to_num(v), np.nan_to_num(other))[0, 1] > 0.8)
+        if match:
+            rec.channels["pwm_trolley"] = v
+            rec.repairs.append(
+                f"column {name}: values to {np.nanmax(np.abs(v)):.0f} are PWM counts, not volts "
+                f"(rail 13.3 V), and follow the trolley voltage: relabelled pwm_trolley")
+        else:
+            rec.repairs.append(f"column {name}: values to {np.nanmax(np.abs(v)):.0f} cannot "
+                               f"be volts (rail 13.3 V): dropped")
 
 
 def read_xlsx(path: Path, sheet: str | None = None) -> list[Recording]:
@@ -183,14 +227,20 @@ def read_plotjuggler_csv(path: Path) -> Recording:
 def read_mcap(path: Path) -> Recording:
     from twin.mcap_log import read_log
 
-    log = read_log(path, topics={"/crane/state"})
+    log = read_log(path, topics={"/crane/state", "/rig/pwm"})
     states = log.topic("/crane/state")
     if len(states) < 2:
         raise UserError(f"{path}: fewer than two /crane/state messages")
     t = np.array([s["t"] for s in states])
     channels = {"trolley_position": np.array([s["x"] for s in states]),
                 "rope_length": np.array([s["l"] for s in states]),
-                "sway_angle": np.array([s["theta_x"] for s in states])}
+                # our theta_x back into the rig's sign, the convention of every Recording
+                "sway_angle": RIG_SWAY_SIGN * np.array([s["theta_x"] for s in states])}
+    if log.run.get("task") == "recording":
+        pwm = log.topic("/rig/pwm")
+        if len(pwm) == len(states):
+            channels["pwm_trolley"] = np.array([m["pwm_trolley"] for m in pwm])
+            channels["pwm_hoist"] = np.array([m["pwm_hoist"] for m in pwm])
     rec = Recording(path, "", t, channels)
     if log.truncated:
         rec.repairs.append("log was cut short (killed run): read up to the last whole chunk")

@@ -1,8 +1,10 @@
-"""Kinematic replay of a rig recording in the twin, and the fit measures.
+"""Replay of a rig recording in the twin, and the fit measures.
 
-The twin's trolley and hoist are servoed along the recorded trolley position and rope length
-(stiff PD plus the recorded acceleration as feed-forward); the physics makes the sway, which is
-compared with the recorded one. Measures per channel: NRMSE (RMS error over the recorded
+Kinematic mode: the twin's trolley and hoist are servoed along the recorded trolley position and
+rope length (stiff PD plus the recorded acceleration as feed-forward); the physics makes the sway,
+which is compared with the recorded one. Command mode: the recorded motor commands drive the
+twin through the drive model of :mod:`twin.drive` (the trolley is then a free body pushed by its
+motor, with stick-slip friction), and all three channels are compared. Measures per channel: NRMSE (RMS error over the recorded
 signal's standard deviation), correlation, and for the sway the error of the dominant period.
 
 Mapping (rig -> twin): x = trolley_position + X_OFFSET (the rig's zero sits at its end stop),
@@ -20,6 +22,8 @@ import numpy as np
 
 from twin.config import CraneConfig, preset
 from twin.crane import make_physics
+from twin.drive import DriveParams, pwm_to_voltage, rope_length_from_voltage, trolley_force
+from twin.errors import UserError
 from twin.recording import RIG_SWAY_SIGN, Recording
 
 X_OFFSET = 0.3
@@ -77,30 +81,53 @@ class RigParams:
 
     sway_damping: float = 0.0
     length_offset: float = 0.0
+    drive: DriveParams = DriveParams()
+
+
+def _start(rec: Recording, cfg: CraneConfig, t_range, params: RigParams):
+    """Control grid, recorded (x, l, theta_x) on it in twin coordinates, and a physics placed
+    at the recorded state of the first instant."""
+    t_all = rec.t
+    lo, hi = t_range or (float(t_all[0]), float(t_all[-1]))
+    grid = np.arange(lo, hi, cfg.sim.control_period)
+    x, xd, xdd = _smoothed(t_all, rec.channels["trolley_position"] + X_OFFSET, grid)
+    l, ld, ldd = _smoothed(t_all, rec.channels["rope_length"] + params.length_offset, grid)
+    th = RIG_SWAY_SIGN * np.interp(grid, t_all, rec.channels["sway_angle"])
+    th_d = np.gradient(th, grid)
+    physics = make_physics(cfg)
+    physics.set_q([x[0], cfg.rig.depth / 2, l[0], th[0], 0.0],
+                  [xd[0], 0.0, ld[0], th_d[0], 0.0])
+    return grid, (x, xd, xdd), (l, ld, ldd), th, physics
+
+
+def _hoist_servo(cfg: CraneConfig):
+    mass_l = cfg.M_l + cfg.container.mass
+    return mass_l, mass_l * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_l * SERVO_OMEGA
+
+
+def _measure(grid, sim, recorded, params: RigParams) -> dict[str, Any]:
+    out = {"t": grid, "sim": sim - [0.0, params.length_offset, 0.0],
+           "recorded": recorded - [0.0, params.length_offset, 0.0], "channels": {}}
+    for i, name in enumerate(("trolley_position", "rope_length", "sway_angle")):
+        out["channels"][name] = {"nrmse": nrmse(out["sim"][:, i], out["recorded"][:, i]),
+                                 "corr": correlation(out["sim"][:, i], out["recorded"][:, i])}
+    p_sim, p_rec = dominant_period(grid, sim[:, 2]), dominant_period(grid, recorded[:, 2])
+    out["channels"]["sway_angle"].update(
+        period_s=p_sim, recorded_period_s=p_rec, period_error=(p_sim - p_rec) / p_rec)
+    return out
 
 
 def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
                      t_range: tuple[float, float] | None = None,
                      params: RigParams = RigParams()) -> dict[str, Any]:
-    """Replay ``rec`` (optionally only t_range) and return the simulated and recorded channels
-    on the control grid plus the fit measures."""
+    """Replay ``rec`` (optionally only t_range) with trolley and hoist servoed along it; return
+    the simulated and recorded channels on the control grid plus the fit measures."""
     cfg = (cfg or preset("lab-gantry-2d")).with_overrides(damping={"sway": params.sway_damping})
-    t_all = rec.t
-    lo, hi = t_range or (float(t_all[0]), float(t_all[-1]))
-    T = cfg.sim.control_period
-    grid = np.arange(lo, hi, T)
-    x, xd, xdd = _smoothed(t_all, rec.channels["trolley_position"] + X_OFFSET, grid)
-    l, ld, ldd = _smoothed(t_all, rec.channels["rope_length"] + params.length_offset, grid)
-    th_rec = RIG_SWAY_SIGN * np.interp(grid, t_all, rec.channels["sway_angle"])
-    th_d = np.gradient(th_rec, grid)
-    physics = make_physics(cfg)
-    physics.set_q([x[0], cfg.rig.depth / 2, l[0], th_rec[0], 0.0],
-                  [xd[0], 0.0, ld[0], th_d[0], 0.0])
+    grid, (x, xd, xdd), (l, ld, ldd), th, physics = _start(rec, cfg, t_range, params)
     m, g = cfg.container.mass, cfg.sim.g
     mass_x = cfg.M_x + m
-    mass_l = cfg.M_l + m
     kp_x, kd_x = mass_x * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_x * SERVO_OMEGA
-    kp_l, kd_l = mass_l * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_l * SERVO_OMEGA
+    mass_l, kp_l, kd_l = _hoist_servo(cfg)
     sim = np.zeros((len(grid), 3))
     for k in range(len(grid)):
         q, qd = physics.q(), physics.q_dot()
@@ -109,16 +136,67 @@ def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
         f_l = mass_l * ldd[k] - m * g + kp_l * (l[k] - q[2]) + kd_l * (ld[k] - qd[2])
         physics.data.ctrl[:] = [f_x, 0.0, f_l]
         physics.step(cfg.sim.substeps)
-    out = {"t": grid, "sim": sim - [0.0, params.length_offset, 0.0],
-           "recorded": np.stack([x, l - params.length_offset, th_rec], axis=1)}
-    out["channels"] = {}
-    for i, name in enumerate(("trolley_position", "rope_length", "sway_angle")):
-        out["channels"][name] = {"nrmse": nrmse(sim[:, i], out["recorded"][:, i]),
-                                 "corr": correlation(sim[:, i], out["recorded"][:, i])}
-    p_sim, p_rec = dominant_period(grid, sim[:, 2]), dominant_period(grid, th_rec)
-    out["channels"]["sway_angle"].update(
-        period_s=p_sim, recorded_period_s=p_rec, period_error=(p_sim - p_rec) / p_rec)
-    return out
+    return _measure(grid, sim, np.stack([x, l, th], axis=1), params)
+
+
+def drive_inputs(rec: Recording, grid: np.ndarray, drive: DriveParams):
+    """Trolley and hoist motor voltages [V] on grid, from the channels the drive model uses
+    (:mod:`twin.drive`); the hoist is None when nothing commanded it."""
+    ch = rec.channels
+    if "pwm_trolley" in ch:
+        v_trolley = pwm_to_voltage(np.interp(grid, rec.t, ch["pwm_trolley"]), drive)
+    elif "trolley_voltage" in ch:
+        v_trolley = np.interp(grid, rec.t, ch["trolley_voltage"])
+    else:
+        raise UserError(f"{rec.label}: column 'pwm_trolley_motor' (or a trolley voltage) is "
+                        "needed for --mode command; use --mode kinematic for this recording")
+    if "hoist_voltage" in ch and np.any(ch["hoist_voltage"] != 0):
+        v_hoist = np.interp(grid, rec.t, ch["hoist_voltage"])
+    elif "pwm_hoist" in ch and np.any(ch["pwm_hoist"] != 0):
+        v_hoist = pwm_to_voltage(np.interp(grid, rec.t, ch["pwm_hoist"]), drive, hoist=True)
+    else:
+        v_hoist = None
+    return v_trolley, v_hoist
+
+
+def command_replay(rec: Recording, cfg: CraneConfig | None = None,
+                   t_range: tuple[float, float] | None = None,
+                   params: RigParams = RigParams()) -> dict[str, Any]:
+    """Replay ``rec`` from its motor commands through the drive model; every channel is the
+    twin's own prediction from the state at the first instant."""
+    cfg = (cfg or preset("lab-gantry-2d")).with_overrides(damping={"sway": params.sway_damping})
+    drive = params.drive
+    grid, (x, _, _), (l, _, _), th, physics = _start(rec, cfg, t_range, params)
+    v_trolley, v_hoist = drive_inputs(rec, grid, drive)
+    # the drive replaces the servo: its damping, reflected mass and stick-slip sit on the joint
+    physics.named.model.dof_damping["travel"] = drive.drive_damping
+    physics.named.model.dof_armature["travel"] = drive.drive_mass
+    physics.named.model.dof_frictionloss["travel"] = drive.coulomb
+    if v_hoist is None:
+        l_cmd, ld_cmd = np.full(len(grid), l[0]), np.zeros(len(grid))
+    else:
+        l_cmd, ld_cmd = rope_length_from_voltage(grid, v_hoist, l[0], drive)
+    force = trolley_force(v_trolley, drive)
+    # the motor pushes through qfrc_applied, not the actuator: its ctrlrange is the servo's
+    # limit, and the authors' constants ask for kN against kN of back-EMF
+    travel_dof = int(physics.model.jnt_dofadr[physics.model.joint("travel").id])
+    m, g = cfg.container.mass, cfg.sim.g
+    _, kp_l, kd_l = _hoist_servo(cfg)
+    sim = np.zeros((len(grid), 3))
+    for k in range(len(grid)):
+        q, qd = physics.q(), physics.q_dot()
+        if not np.all(np.isfinite(q)):
+            raise UserError(f"{rec.label}: command replay diverged at t = {grid[k]:.2f} s; "
+                            "check the drive parameters in --params")
+        sim[k] = (q[0], q[2], q[3])
+        f_l = -m * g + kp_l * (l_cmd[k] - q[2]) + kd_l * (ld_cmd[k] - qd[2])
+        physics.data.qfrc_applied[travel_dof] = force[k]
+        physics.data.ctrl[:] = [0.0, 0.0, f_l]
+        physics.step(cfg.sim.substeps)
+    return _measure(grid, sim, np.stack([x, l, th], axis=1), params)
+
+
+REPLAYS = {"kinematic": kinematic_replay, "command": command_replay}
 
 
 def move_segments(rec: Recording, speed: float = 0.03, min_gap: float = 1.0) -> list[tuple[float, float]]:
@@ -143,12 +221,13 @@ def _r(v):
 
 
 def replay_report(rec: Recording, cfg: CraneConfig | None = None,
-                  params: RigParams = RigParams()) -> dict[str, Any]:
-    """The `cranetwin replay --json` object for one recording, kinematic mode."""
-    whole = kinematic_replay(rec, cfg, params=params)
+                  params: RigParams = RigParams(), mode: str = "kinematic") -> dict[str, Any]:
+    """The `cranetwin replay --json` object for one recording."""
+    replay = REPLAYS[mode]
+    whole = replay(rec, cfg, params=params)
     segments = []
     for a, b in move_segments(rec):
-        seg = kinematic_replay(rec, cfg, (a, b), params)
+        seg = replay(rec, cfg, (a, b), params)
         segments.append({"t0": round(a, 3), "t1": round(b, 3),
                          **{k: {kk: _r(vv) for kk, vv in v.items()}
                             for k, v in seg["channels"].items()}})
@@ -157,8 +236,9 @@ def replay_report(rec: Recording, cfg: CraneConfig | None = None,
         seg_vals = [s[name]["nrmse"] for s in segments if s[name]["nrmse"] is not None]
         channels[name] = {**{k: _r(v) for k, v in m.items()},
                           "segment_nrmse": _r(float(np.mean(seg_vals))) if seg_vals else None}
-    return {"file": str(rec.source), "sheet": rec.sheet, "mode": "kinematic",
-            "params": {"sway_damping": params.sway_damping, "length_offset": params.length_offset},
+    return {"file": str(rec.source), "sheet": rec.sheet, "mode": mode,
+            "params": {"sway_damping": params.sway_damping, "length_offset": params.length_offset,
+                       **({"drive": params.drive.as_dict()} if mode == "command" else {})},
             "channels": channels, "segments": segments, "_series": whole}
 
 
@@ -188,3 +268,26 @@ def plot_replay(reports: list[dict[str, Any]], path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+RIG_RECORDED = {"title": "cranetwin.RigRecorded", "type": "object", "properties": {
+    k: {"type": "number"} for k in ("t", "x", "l", "theta_x")}}
+
+
+def write_replay_mcap(report: dict[str, Any], path: Path, overwrite: bool) -> None:
+    """A replay as MCAP: the twin on /crane/state, the recording on /rig/recorded (twin
+    coordinates, so both plot on one axis in Foxglove), the fit measures in the metadata."""
+    from twin.mcap_log import METADATA_RUN, RunLog
+
+    series = report["_series"]
+    with RunLog(path, overwrite=overwrite) as log:
+        log.add_topic("/rig/recorded", RIG_RECORDED)
+        log.metadata(METADATA_RUN, {"task": "replay", "controller": report["mode"],
+                                    "source": report["file"], "sheet": report["sheet"],
+                                    "channels": report["channels"], "schema_version": 1})
+        for k, t in enumerate(series["t"]):
+            x, l, th = (float(v) for v in series["sim"][k])
+            log.write("/crane/state", float(t), {"t": float(t), "x": x, "y": 0.0, "l": l,
+                                                 "theta_x": th, "theta_y": 0.0})
+            xr, lr, thr = (float(v) for v in series["recorded"][k])
+            log.write("/rig/recorded", float(t), {"t": float(t), "x": xr, "l": lr, "theta_x": thr})
