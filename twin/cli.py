@@ -310,8 +310,9 @@ def transfer(yard_path, source, destination, controller_name, algorithm, seed, o
 
 # The rig-recording commands live in their own module; they join the same group.
 from twin.cli_rig import calibrate, import_cmd, replay  # noqa: E402
+from twin.cli_sweep import sweep  # noqa: E402
 
-for _command in (import_cmd, replay, calibrate):
+for _command in (import_cmd, replay, calibrate, sweep):
     cli.add_command(_command)
 
 

@@ -249,4 +249,4 @@ def load(task_name: str, config: CraneConfig | None = None, seed: int | None = 0
 
 
 # Registers `yard_transfer` (it builds on the classes above).
-from twin import yard_task  # noqa: E402,F401
+from twin import scenarios, yard_task  # noqa: E402,F401
