@@ -25,7 +25,14 @@ def serial(tasks: list[Task], **_) -> Iterator[dict]:
         yield run_task(task)
 
 
+#: One BLAS / OpenMP thread per worker: the pool is the parallelism, and a worker's numpy, scipy
+#: or torch spinning threads on the other workers' cores only costs (a user's setting wins).
+SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
 def _pool(workers: int) -> ProcessPoolExecutor:
+    for key, value in SINGLE_THREAD.items():  # spawned children inherit the environment
+        os.environ.setdefault(key, value)
     # spawn: the same start on Linux and macOS, and no forked copy of torch / EGL state
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
@@ -110,7 +117,8 @@ def ray_tasks(tasks: list[Task], workers: int | None = None, address: str | None
         check_address(address)
     started_here = not ray.is_initialized()
     if started_here:
-        kwargs = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
+        kwargs = dict(include_dashboard=False, log_to_driver=False, configure_logging=False,
+                      runtime_env={"env_vars": SINGLE_THREAD})
         if address is None:
             ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
         else:
