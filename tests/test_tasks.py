@@ -12,8 +12,10 @@ TASKS = crane.task_names()
 
 
 def test_registry_has_the_issue_tasks():
-    assert {"hold", "transfer", "transfer_wind", "yard_transfer"} <= set(TASKS)
-    assert set(crane.SUITE.tagged("benchmarking")) | set(crane.SUITE.tagged("yard")) == set(TASKS)
+    assert {"hold", "transfer", "transfer_wind", "yard_transfer", "scenario_transfer"} <= set(TASKS)
+    tagged = (set(crane.SUITE.tagged("benchmarking")) | set(crane.SUITE.tagged("yard"))
+              | set(crane.SUITE.tagged("robustness")))
+    assert tagged == set(TASKS)
 
 
 def _rollout(env, steps, action):
