@@ -1,7 +1,8 @@
 """Least-squares calibration of the twin to rig recordings (`cranetwin calibrate`).
 
-Fitted: the sway's hinge damping and a rope-length offset -- the two things the kinematic
-replay shows to be wrong (the recorded swing decays and is shorter than the twin's). Both enter
+Fitted, kinematic stage: the sway's hinge damping, a rope-length offset and the pivot lag --
+what the kinematic replay shows to be wrong (the recorded swing decays, is shorter than the
+twin's, and is excited less at each start and stop than the encoder's motion would excite it). Both enter
 the kinematic replay; the residual is the sway error over every given recording, sampled at the
 control rate. Uncertainty: one standard deviation from the Gauss-Newton covariance
 (J^T J)^-1 s^2 at the optimum.
@@ -20,7 +21,8 @@ from twin.errors import UserError
 from twin.recording import Recording
 from twin.replay import RigParams, kinematic_replay, nrmse
 
-BOUNDS = ([0.0, -0.15], [0.3, 0.15])
+KINEMATIC_FIT = ("sway_damping", "length_offset", "pivot_lag")
+BOUNDS = ([0.0, -0.15, 0.0], [0.3, 0.15, 1.0])
 
 
 #: A recording takes part in the sway fit only if its sway moves well above the encoder's
@@ -36,7 +38,7 @@ def calibrate(recs: list[Recording], cfg: CraneConfig, progress=None) -> dict:
                         "give a trolley move for the kinematic stage, or pass --stage drive")
 
     def residual(p: np.ndarray) -> np.ndarray:
-        params = RigParams(float(p[0]), float(p[1]))
+        params = RigParams(**dict(zip(KINEMATIC_FIT, (float(v) for v in p))))
         out = []
         for rec in recs:
             r = kinematic_replay(rec, cfg, params=params)
@@ -45,25 +47,18 @@ def calibrate(recs: list[Recording], cfg: CraneConfig, progress=None) -> dict:
             progress(params)
         return np.concatenate(out)
 
-    before = residual(np.array([0.0, 0.0]))
+    before = residual(np.zeros(len(KINEMATIC_FIT)))
     # start inside the bounds: at the damping bound the first step would not move
-    fit = least_squares(residual, np.array([0.01, -0.01]), bounds=BOUNDS, x_scale=[0.01, 0.01],
-                        diff_step=0.05, max_nfev=40)
-    dof = max(1, len(fit.fun) - len(fit.x))
-    s2 = float(fit.fun @ fit.fun) / dof
-    try:
-        cov = np.linalg.inv(fit.jac.T @ fit.jac) * s2
-        sd = np.sqrt(np.diag(cov))
-    except np.linalg.LinAlgError:
-        sd = np.full(2, math.nan)
-    return {
-        "sway_damping": float(fit.x[0]), "sway_damping_sd": float(sd[0]),
-        "length_offset": float(fit.x[1]), "length_offset_sd": float(sd[1]),
-        "rms_before_rad": float(np.sqrt(np.mean(before**2))),
-        "rms_after_rad": float(np.sqrt(np.mean(fit.fun**2))),
-        "evaluations": int(fit.nfev), "recordings": [r.label for r in given],
-        "sway_recordings": [r.label for r in recs],
-    }
+    fit = least_squares(residual, np.array([0.01, -0.01, 0.05]), bounds=BOUNDS,
+                        x_scale=[0.01, 0.01, 0.05], diff_step=0.05, max_nfev=60)
+    sd = _sd_of(fit)
+    out = {"rms_before_rad": float(np.sqrt(np.mean(before**2))),
+           "rms_after_rad": float(np.sqrt(np.mean(fit.fun**2))),
+           "evaluations": int(fit.nfev), "recordings": [r.label for r in given],
+           "sway_recordings": [r.label for r in recs]}
+    for name, value, sigma in zip(KINEMATIC_FIT, fit.x, sd):
+        out[name], out[f"{name}_sd"] = float(value), float(sigma)
+    return out
 
 
 def save_params(result: dict, path: Path, rig: str, overwrite: bool) -> None:
@@ -74,6 +69,7 @@ def save_params(result: dict, path: Path, rig: str, overwrite: bool) -> None:
     lines = [f"# cranetwin calibrate on {', '.join(result['recordings'])}", f'rig = "{rig}"',
              f"sway_damping = {result['sway_damping']!r}  # +- {result['sway_damping_sd']:.3g} N m s/rad",
              f"length_offset = {result['length_offset']!r}  # +- {result['length_offset_sd']:.3g} m",
+             f"pivot_lag = {result.get('pivot_lag', 0.0)!r}  # +- {result.get('pivot_lag_sd', math.nan):.3g} s",
              f"# sway RMS {result['rms_before_rad']:.4g} -> {result['rms_after_rad']:.4g} rad"]
     drive = result.get("drive")
     if drive is not None:
@@ -106,14 +102,16 @@ def load_params(path: Path | None, rig: str) -> RigParams:
                         f"{', '.join(DriveParams.names())}")
     try:
         values = {k: float(v) for k, v in drive.items()}
-        kin = (float(data.get("sway_damping", 0.0)), float(data.get("length_offset", 0.0)))
+        kin = {k: float(data.get(k, 0.0)) for k in KINEMATIC_FIT}
     except (TypeError, ValueError):
         raise UserError(f"{path}: sway_damping, length_offset and [drive] values must be "
                         "numbers") from None
     bad = [k for k, v in values.items() if not np.isfinite(v) or v < 0]
     if bad:
         raise UserError(f"{path}: field 'drive.{bad[0]}' must be a finite number >= 0")
-    return RigParams(*kin, DriveParams(**values))
+    if kin["pivot_lag"] < 0:
+        raise UserError(f"{path}: field 'pivot_lag' must be >= 0 s")
+    return RigParams(**kin, drive=DriveParams(**values))
 
 
 def unseen_nrmse(recs: list[Recording], cfg: CraneConfig, params: RigParams) -> list[float]:

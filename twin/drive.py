@@ -81,14 +81,24 @@ def trolley_force(volts: np.ndarray | float, p: DriveParams) -> np.ndarray:
     return p.force_per_volt * dead_banded(volts, p.dead_band)
 
 
+def lagged(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
+    """First-order lag of y(t) with time constant tau [s], starting at y[0] (backward Euler:
+    stable for any sample spacing); tau <= 0 returns y."""
+    y = np.asarray(y, dtype=float)
+    if tau <= 0:
+        return y
+    out = np.empty_like(y)
+    out[0] = y[0]
+    for k in range(1, len(t)):
+        a = (t[k] - t[k - 1]) / (tau + t[k] - t[k - 1])
+        out[k] = out[k - 1] + a * (y[k] - out[k - 1])
+    return out
+
+
 def rope_length_from_voltage(t: np.ndarray, volts: np.ndarray, l0: float,
                              p: DriveParams) -> tuple[np.ndarray, np.ndarray]:
     """Rope length [m] and speed [m/s] of the hoist behind stiction, integrated on t."""
-    v_avg = np.zeros(len(t))
-    for k in range(1, len(t)):
-        dt = t[k] - t[k - 1]
-        a = dt / (p.hoist_lag + dt)  # backward-Euler first-order lag: stable for any dt
-        v_avg[k] = v_avg[k - 1] + a * (volts[k] - v_avg[k - 1])
+    v_avg = lagged(t, np.concatenate([[0.0], np.asarray(volts, dtype=float)[1:]]), p.hoist_lag)
     speed = p.rope_speed_per_volt * dead_banded(v_avg, p.hoist_dead_band)
     length = float(l0) + np.concatenate([[0.0], np.cumsum(np.diff(t) * speed[1:])])
     return length, speed
