@@ -1,6 +1,6 @@
 """Sweep throughput and scaling (issue 6), all measured in one run on this machine.
 
-    python scripts/bench_sweep.py [--episodes 120] [--duration 10] [--memory-episodes 2000]
+    python scripts/bench_sweep.py [--episodes 300] [--duration 10] [--memory-episodes 2000]
 
 Prints and writes JSON (bench_sweep.json): per-episode cost alone (in-process, warm twin),
 episodes/s for the local pool with 1 and 2 workers and for Ray with 2 CPUs (each including its
@@ -36,7 +36,7 @@ def timed_sweep(backend, spec: SweepSpec, **kw) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--episodes", type=int, default=120)
+    ap.add_argument("--episodes", type=int, default=300)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--controller", default="lqr")
     ap.add_argument("--memory-episodes", type=int, default=2000)

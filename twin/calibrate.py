@@ -1,8 +1,8 @@
 """Least-squares calibration of the twin to rig recordings (`cranetwin calibrate`).
 
-Fitted, kinematic stage: the sway's hinge damping, a rope-length offset and the pivot lag --
-what the kinematic replay shows to be wrong (the recorded swing decays, is shorter than the
-twin's, and is excited less at each start and stop than the encoder's motion would excite it). Both enter
+Fitted, kinematic stage: the sway's hinge damping, a rope-length offset and the sway sensor's
+lag -- what the kinematic replay shows to be wrong (the recorded swing decays, is shorter than
+the twin's, and trails and undershoots it at each start and stop of the trolley). Both enter
 the kinematic replay; the residual is the sway error over every given recording, sampled at the
 control rate. Uncertainty: one standard deviation from the Gauss-Newton covariance
 (J^T J)^-1 s^2 at the optimum.
@@ -19,9 +19,10 @@ from scipy.optimize import least_squares
 from twin.config import CraneConfig
 from twin.errors import UserError
 from twin.recording import Recording
+from twin.drive import measured_volts_per_count
 from twin.replay import RigParams, kinematic_replay, nrmse
 
-KINEMATIC_FIT = ("sway_damping", "length_offset", "pivot_lag")
+KINEMATIC_FIT = ("sway_damping", "length_offset", "sway_sensor_lag")
 BOUNDS = ([0.0, -0.15, 0.0], [0.3, 0.15, 1.0])
 
 
@@ -69,7 +70,8 @@ def save_params(result: dict, path: Path, rig: str, overwrite: bool) -> None:
     lines = [f"# cranetwin calibrate on {', '.join(result['recordings'])}", f'rig = "{rig}"',
              f"sway_damping = {result['sway_damping']!r}  # +- {result['sway_damping_sd']:.3g} N m s/rad",
              f"length_offset = {result['length_offset']!r}  # +- {result['length_offset_sd']:.3g} m",
-             f"pivot_lag = {result.get('pivot_lag', 0.0)!r}  # +- {result.get('pivot_lag_sd', math.nan):.3g} s",
+             f"sway_sensor_lag = {result.get('sway_sensor_lag', 0.0)!r}  "
+             f"# +- {result.get('sway_sensor_lag_sd', math.nan):.3g} s",
              f"# sway RMS {result['rms_before_rad']:.4g} -> {result['rms_after_rad']:.4g} rad"]
     drive = result.get("drive")
     if drive is not None:
@@ -109,8 +111,8 @@ def load_params(path: Path | None, rig: str) -> RigParams:
     bad = [k for k, v in values.items() if not np.isfinite(v) or v < 0]
     if bad:
         raise UserError(f"{path}: field 'drive.{bad[0]}' must be a finite number >= 0")
-    if kin["pivot_lag"] < 0:
-        raise UserError(f"{path}: field 'pivot_lag' must be >= 0 s")
+    if kin["sway_sensor_lag"] < 0:
+        raise UserError(f"{path}: field 'sway_sensor_lag' must be >= 0 s")
     return RigParams(**kin, drive=DriveParams(**values))
 
 
@@ -137,17 +139,13 @@ HOIST_BOUNDS = ([1e-4, 0.0, 0.005], [0.2, 8.0, 2.0])
 
 
 def fit_volts_per_count(recs: list[Recording], axis: str = "trolley") -> float | None:
-    """Median of V / PWM over samples where the motor is on and its voltage settled (the
-    voltage sensor lags the PWM by about 0.25 s, so edges are left out)."""
-    ratios = []
-    for rec in recs:
-        ch = rec.channels
-        if f"pwm_{axis}" not in ch or f"{axis}_voltage" not in ch:
-            continue
-        p, v = ch[f"pwm_{axis}"], ch[f"{axis}_voltage"]
-        on = (np.abs(p) > 100) & (np.abs(v) > 5.0) & (np.sign(p) == np.sign(v))
-        ratios.extend((v[on] / p[on]).tolist())
-    return float(np.median(ratios)) if len(ratios) > 50 else None
+    """The V/count scale of ``axis`` over every recording that logs both PWM and voltage."""
+    pairs = [(r.channels[f"pwm_{axis}"], r.channels[f"{axis}_voltage"]) for r in recs
+             if f"pwm_{axis}" in r.channels and f"{axis}_voltage" in r.channels]
+    if not pairs:
+        return None
+    return measured_volts_per_count(np.concatenate([p for p, _ in pairs]),
+                                    np.concatenate([v for _, v in pairs]))
 
 
 def _sd_of(fit) -> np.ndarray:
@@ -159,8 +157,8 @@ def _sd_of(fit) -> np.ndarray:
         return np.full(len(fit.x), math.nan)
 
 
-def calibrate_drive(recs: list[Recording], cfg: CraneConfig, params: RigParams, max_evaluations: int = 100,
-                    progress=None) -> dict:
+def calibrate_drive(recs: list[Recording], cfg: CraneConfig, params: RigParams,
+                    max_evaluations: int = 100, progress=None) -> dict:
     """Least squares on trolley position of the command replay (trolley constants) and on the
     rope length of the hoist drive (hoist constants), each over the recordings that move it."""
     from dataclasses import replace

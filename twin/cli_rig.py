@@ -124,24 +124,26 @@ def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage)
     recs = [rec for path in recordings for rec in _recordings_of(path, sheet)]
     if stage == "drive":
         result = {"sway_damping": 0.0, "sway_damping_sd": math.nan, "length_offset": 0.0,
-                  "length_offset_sd": math.nan, "pivot_lag": 0.0, "pivot_lag_sd": math.nan,
+                  "length_offset_sd": math.nan, "sway_sensor_lag": 0.0,
+                  "sway_sensor_lag_sd": math.nan,
                   "rms_before_rad": math.nan,
                   "rms_after_rad": math.nan, "recordings": [r.label for r in recs]}
     else:
         result = run_calibration(recs, cfg, progress=lambda p: click.echo(
             f"  damping {p.sway_damping:.4f} N m s/rad, offset {p.length_offset:+.4f} m, "
-            f"pivot lag {p.pivot_lag:.3f} s",
+            f"sensor lag {p.sway_sensor_lag:.3f} s",
             err=True))
         click.echo(f"sway damping {result['sway_damping']:.4f} +- "
                    f"{result['sway_damping_sd']:.4f} N m s/rad, length offset "
-                   f"{result['length_offset']:+.4f} +- {result['length_offset_sd']:.4f} m, pivot "
-                   f"lag {result['pivot_lag']:.3f} +- {result['pivot_lag_sd']:.3f} s; sway "
+                   f"{result['length_offset']:+.4f} +- {result['length_offset_sd']:.4f} m, sway "
+                   f"sensor lag {result['sway_sensor_lag']:.3f} +- "
+                   f"{result['sway_sensor_lag_sd']:.3f} s; sway "
                    f"RMS {result['rms_before_rad']:.4f} -> {result['rms_after_rad']:.4f} rad")
     if stage != "kinematic":
         steps = iter(range(1, 10**6))
         fit = calibrate_drive(recs, cfg, RigParams(result["sway_damping"],
                                                    result["length_offset"],
-                                                   result["pivot_lag"]), max_evaluations,
+                                                   result["sway_sensor_lag"]), max_evaluations,
                               progress=lambda axis, d: click.echo(
                                   f"  drive fit {axis} evaluation {next(steps)}", err=True))
         result["drive"], result["drive_fit"] = fit.pop("drive"), fit

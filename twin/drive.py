@@ -70,6 +70,16 @@ def pwm_to_voltage(pwm: np.ndarray | float, p: DriveParams, hoist: bool = False)
     return np.clip(np.asarray(pwm, dtype=float) * scale, -p.supply, p.supply)
 
 
+def measured_volts_per_count(pwm: np.ndarray, volts: np.ndarray) -> float | None:
+    """Median V / PWM over samples where the motor is on and its voltage settled (the logged
+    voltage lags the PWM by about 0.25 s, so edges are left out); None with too few samples.
+    Per recording it is that trial's supply: Sheet1_1 of the trolley steps ran at 2.4 % more
+    volts per count than Sheet1, which at 85 % Coulomb load is 17 % more speed."""
+    pwm, volts = np.asarray(pwm, dtype=float), np.asarray(volts, dtype=float)
+    on = (np.abs(pwm) > 100) & (np.abs(volts) > 5.0) & (np.sign(pwm) == np.sign(volts))
+    return float(np.median(volts[on] / pwm[on])) if on.sum() > 50 else None
+
+
 def dead_banded(volts: np.ndarray | float, threshold: float) -> np.ndarray:
     """Voltage above the motor's activation threshold [V], zero below it (sign kept)."""
     v = np.asarray(volts, dtype=float)

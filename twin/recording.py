@@ -39,6 +39,8 @@ CSV_COLUMNS = {
     "/hoist_motor_voltage/data": "hoist_voltage",
 }
 REQUIRED = ("trolley_position", "rope_length", "sway_angle")
+#: The motor channels command replay uses, carried on /rig/pwm by `cranetwin import`.
+DRIVE_CHANNELS = ("pwm_trolley", "pwm_hoist", "trolley_voltage", "hoist_voltage")
 #: Sign that maps the lab rig's sway_angle onto our theta_x, established by :func:`sway_sign`:
 #: -1 on the closed-loop transfer and on all three trolley-step trials (the rig counts the
 #: load's lag behind an accelerating trolley as positive).
@@ -239,8 +241,9 @@ def read_mcap(path: Path) -> Recording:
     if log.run.get("task") == "recording":
         pwm = log.topic("/rig/pwm")
         if len(pwm) == len(states):
-            channels["pwm_trolley"] = np.array([m["pwm_trolley"] for m in pwm])
-            channels["pwm_hoist"] = np.array([m["pwm_hoist"] for m in pwm])
+            for c in DRIVE_CHANNELS:
+                if c in pwm[0]:
+                    channels[c] = np.array([m[c] for m in pwm])
     rec = Recording(path, "", t, channels)
     if log.truncated:
         rec.repairs.append("log was cut short (killed run): read up to the last whole chunk")
@@ -315,19 +318,18 @@ def write_mcap(rec: Recording, out: Path, overwrite: bool = False) -> int:
 
     sign = RIG_SWAY_SIGN
     with RunLog(out, overwrite=overwrite) as log:
+        drive = [c for c in DRIVE_CHANNELS if c in rec.channels]
         log.add_topic("/rig/pwm", {"title": "cranetwin.RigPwm", "type": "object", "properties": {
-            "t": {"type": "number"}, "pwm_trolley": {"type": "number"},
-            "pwm_hoist": {"type": "number"}}})
+            "t": {"type": "number"}, **{c: {"type": "number"} for c in DRIVE_CHANNELS}}})
         log.metadata(METADATA_RUN, {
             "task": "recording", "controller": "rig", "source": str(rec.source),
             "sheet": rec.sheet, "repairs": rec.repairs, "sway_sign_applied": sign,
-            "derived": ["x_dot", "l_dot", "theta_x_dot"], "schema_version": 1})
+            "derived": ["x_dot", "l_dot", "theta_x_dot"], "drive_channels": drive,
+            "schema_version": 1})
         for state in to_states(rec, sign):
             log.write("/crane/state", state["t"], state)
-        if "pwm_trolley" in rec.channels:
-            hoist = rec.channels.get("pwm_hoist", np.zeros(len(rec.t)))
+        if drive:
             for i, t in enumerate(rec.t):
-                log.write("/rig/pwm", float(t), {"t": float(t),
-                                                 "pwm_trolley": float(rec.channels["pwm_trolley"][i]),
-                                                 "pwm_hoist": float(hoist[i])})
+                log.write("/rig/pwm", float(t), {"t": float(t), **{
+                    c: float(rec.channels[c][i]) for c in drive}})
     return len(rec.t)

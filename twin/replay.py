@@ -14,7 +14,7 @@ l = cable_length, theta_x = RIG_SWAY_SIGN * sway_angle; y and theta_y are not re
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +22,8 @@ import numpy as np
 
 from twin.config import CraneConfig, preset
 from twin.crane import make_physics
-from twin.drive import (DriveParams, lagged, pwm_to_voltage, rope_length_from_voltage,
-                         trolley_force)
+from twin.drive import (DriveParams, lagged, measured_volts_per_count, pwm_to_voltage,
+                         rope_length_from_voltage, trolley_force)
 from twin.errors import UserError
 from twin.recording import RIG_SWAY_SIGN, Recording
 
@@ -78,13 +78,13 @@ def _smoothed(t: np.ndarray, y: np.ndarray, grid: np.ndarray, width: int = 7):
 class RigParams:
     """Calibrated corrections (``cranetwin calibrate``): hinge damping of the sway [N m s/rad],
     an offset added to the recorded rope length [m] (pivot and load-centre geometry the encoder
-    does not see), the pivot lag [s] (the rope's pivot follows the trolley encoder through a
-    first-order lag: belt compliance between the motor-side encoder and the trolley; kinematic
-    mode only) and the drive constants of command mode."""
+    does not see), the sway sensor's lag [s] (the logged sway is a first-order-lagged reading
+    of the angle, as the logged voltage lags its PWM) and the drive constants of command
+    mode."""
 
     sway_damping: float = 0.0
     length_offset: float = 0.0
-    pivot_lag: float = 0.0
+    sway_sensor_lag: float = 0.0
     drive: DriveParams = DriveParams()
 
 
@@ -110,6 +110,10 @@ def _hoist_servo(cfg: CraneConfig):
 
 
 def _measure(grid, sim, recorded, params: RigParams) -> dict[str, Any]:
+    """Fit measures of sim against recorded; the simulated sway is first read through the
+    sway sensor's lag, as the rig's logger would have recorded it."""
+    sim = sim.copy()
+    sim[:, 2] = lagged(grid, sim[:, 2], params.sway_sensor_lag)
     out = {"t": grid, "sim": sim - [0.0, params.length_offset, 0.0],
            "recorded": recorded - [0.0, params.length_offset, 0.0], "channels": {}}
     for i, name in enumerate(("trolley_position", "rope_length", "sway_angle")):
@@ -127,10 +131,7 @@ def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
     """Replay ``rec`` (optionally only t_range) with trolley and hoist servoed along it; return
     the simulated and recorded channels on the control grid plus the fit measures."""
     cfg = (cfg or preset("lab-gantry-2d")).with_overrides(damping={"sway": params.sway_damping})
-    grid, (x_rec, _, _), (l, ld, ldd), th, physics = _start(rec, cfg, t_range, params)
-    pivot = lagged(rec.t, rec.channels["trolley_position"], params.pivot_lag)
-    x, xd, xdd = _smoothed(rec.t, pivot + X_OFFSET, grid)
-    physics.set_q([x[0], *physics.q()[1:]], [xd[0], *physics.q_dot()[1:]])
+    grid, (x, xd, xdd), (l, ld, ldd), th, physics = _start(rec, cfg, t_range, params)
     m, g = cfg.container.mass, cfg.sim.g
     mass_x = cfg.M_x + m
     kp_x, kd_x = mass_x * SERVO_OMEGA**2, 2 * SERVO_ZETA * mass_x * SERVO_OMEGA
@@ -143,7 +144,7 @@ def kinematic_replay(rec: Recording, cfg: CraneConfig | None = None,
         f_l = mass_l * ldd[k] - m * g + kp_l * (l[k] - q[2]) + kd_l * (ld[k] - qd[2])
         physics.data.ctrl[:] = [f_x, 0.0, f_l]
         physics.step(cfg.sim.substeps)
-    return _measure(grid, sim, np.stack([x_rec, l, th], axis=1), params)
+    return _measure(grid, sim, np.stack([x, l, th], axis=1), params)
 
 
 def drive_inputs(rec: Recording, grid: np.ndarray, drive: DriveParams):
@@ -151,7 +152,11 @@ def drive_inputs(rec: Recording, grid: np.ndarray, drive: DriveParams):
     (:mod:`twin.drive`); the hoist is None when nothing commanded it."""
     ch = rec.channels
     if "pwm_trolley" in ch:
-        v_trolley = pwm_to_voltage(np.interp(grid, rec.t, ch["pwm_trolley"]), drive)
+        # a trial that logs its voltage tells its own supply; others use the calibrated scale
+        own = (measured_volts_per_count(ch["pwm_trolley"], ch["trolley_voltage"])
+               if "trolley_voltage" in ch else None)
+        scale = replace(drive, volts_per_count=own) if own else drive
+        v_trolley = pwm_to_voltage(np.interp(grid, rec.t, ch["pwm_trolley"]), scale)
     elif "trolley_voltage" in ch:
         v_trolley = np.interp(grid, rec.t, ch["trolley_voltage"])
     else:
@@ -245,7 +250,7 @@ def replay_report(rec: Recording, cfg: CraneConfig | None = None,
                           "segment_nrmse": _r(float(np.mean(seg_vals))) if seg_vals else None}
     return {"file": str(rec.source), "sheet": rec.sheet, "mode": mode,
             "params": {"sway_damping": params.sway_damping, "length_offset": params.length_offset,
-                       "pivot_lag": params.pivot_lag,
+                       "sway_sensor_lag": params.sway_sensor_lag,
                        **({"drive": params.drive.as_dict()} if mode == "command" else {})},
             "channels": channels, "segments": segments, "_series": whole}
 

@@ -88,7 +88,7 @@ class RunResult:
     message: str = ""
 
 
-def _check_state(state: list[float], cfg: CraneConfig) -> str | None:
+def check_state(state: list[float], cfg: CraneConfig) -> str | None:
     """Why ``state`` = [t, q(5), q_dot(5)] is a runaway, or None when it is fine."""
     if not all(math.isfinite(v) for v in state):
         return "state became NaN/inf"
@@ -208,7 +208,7 @@ def run_episode(
                 if step_messages is not None:
                     for topic, payload in step_messages(state[0]).items():
                         log.write(topic, state[0], payload)
-                problem = _check_state(state, eff_cfg)
+                problem = check_state(state, eff_cfg)
                 if problem:
                     raise DivergenceError(problem, state[0])
                 if steps % 50 == 0:

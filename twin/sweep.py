@@ -23,7 +23,7 @@ import numpy as np
 import controllers
 from twin import metrics
 from twin.errors import UserError
-from twin.runner import _check_state, plant_info
+from twin.runner import check_state, plant_info
 from twin.scenarios import NOMINAL_MASS, ReusableTwin, Scenario, sample
 
 SCENARIO_COLUMNS = list(Scenario.__dataclass_fields__)
@@ -86,7 +86,7 @@ def episode_row(twin: ReusableTwin, controller_name: str, sc: Scenario) -> dict[
                                          f"t={physics.data.time:.3f} s")
             timestep = env.step(action)
             q, qd = physics.q(), physics.q_dot()
-            problem = _check_state([physics.data.time, *q, *qd], cfg)
+            problem = check_state([physics.data.time, *q, *qd], cfg)
             if problem:
                 raise FloatingPointError(f"{problem} at t={physics.data.time:.3f} s")
             t.append(float(physics.data.time))

@@ -119,10 +119,14 @@ def ray_tasks(tasks: list[Task], workers: int | None = None, address: str | None
     if started_here:
         kwargs = dict(include_dashboard=False, log_to_driver=False, configure_logging=False,
                       runtime_env={"env_vars": SINGLE_THREAD})
-        if address is None:
-            ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
-        else:
-            ray.init(address=address, **kwargs)
+        try:
+            if address is None:
+                ray.init(num_cpus=workers or os.cpu_count(), **kwargs)
+            else:
+                ray.init(address=address, **kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise UserError(f"--address {address}: Ray would not start or connect ({first})") from None
     remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
     limit = 2 * int(ray.cluster_resources().get("CPU", 1))
     queue = list(reversed(tasks))
