@@ -178,11 +178,11 @@ def test_nan_command_stops_the_run_and_keeps_the_log(tmp_path):
 
 def test_state_checks_catch_nan_and_runaway():
     from twin.config import preset
-    from twin.runner import _check_state
+    from twin.runner import check_state
 
     cfg = preset("paper")
     calm = [1.0, 1.0, 0.27, 1.0, 0.01, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
-    assert _check_state(calm, cfg) is None
-    assert "NaN" in _check_state([*calm[:4], float("nan"), *calm[5:]], cfg)
-    assert "runaway" in _check_state([*calm[:4], 1.2, *calm[5:]], cfg)  # 69 deg
-    assert "runaway" in _check_state([*calm[:6], 9.0, *calm[7:]], cfg)  # 9 m/s
+    assert check_state(calm, cfg) is None
+    assert "NaN" in check_state([*calm[:4], float("nan"), *calm[5:]], cfg)
+    assert "runaway" in check_state([*calm[:4], 1.2, *calm[5:]], cfg)  # 69 deg
+    assert "runaway" in check_state([*calm[:6], 9.0, *calm[7:]], cfg)  # 9 m/s
