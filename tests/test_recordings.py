@@ -36,6 +36,11 @@ def test_multi_sheet_workbook_and_impossible_values():
     hoist = load_recordings(RIG / "hoist-extend-step-pwm250-2024-06-08.xlsx", sheet="Sheet1")[0]
     assert any("rope_length: 35 impossible" in r for r in hoist.repairs)
     assert hoist.channels["rope_length"].min() >= 0.2
+    fault = [r for r in hoist.repairs if "sensor fault" in r]
+    assert len(fault) == 2 and "4.71-5.64 s" in fault[0]  # 0.16 rad steps every 10 ms
+    assert np.abs(np.diff(hoist.channels["sway_angle"])).max() < 0.1
+    for r in trials:  # healthy trials are left alone
+        assert not any("sensor fault" in x for x in r.repairs)
     with pytest.raises(UserError, match="no sheet 'Trial9'"):
         load_recordings(RIG / "hoist-extend-step-pwm250-2024-06-08.xlsx", sheet="Trial9")
 

@@ -155,3 +155,16 @@ def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path):
     final = rows(out)
     assert [int(r["index"]) for r in final] == list(range(30))
     assert final[: len(kept)] == kept
+
+
+def test_bad_sweep_input_is_one_line(tmp_path, capsys):
+    assert sweep(tmp_path / "a", names=("nope",)) == 2
+    assert "unknown controller 'nope'" in capsys.readouterr().err
+    assert sweep(tmp_path / "b", "--address", "127.0.0.1:6379") == 2  # not with serial
+    assert "--address: only with --backend ray" in capsys.readouterr().err
+    assert sweep(tmp_path / "c", "--resume") == 2
+    assert "no sweep to resume" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert sweep(tmp_path / "file") == 2
+    err = capsys.readouterr().err
+    assert "is a file" in err and err.count("\n") == 1

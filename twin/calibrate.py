@@ -26,17 +26,23 @@ KINEMATIC_FIT = ("sway_damping", "length_offset", "sway_sensor_lag")
 BOUNDS = ([0.0, -0.15, 0.0], [0.3, 0.15, 1.0])
 
 
-#: A recording takes part in the sway fit only if its sway moves well above the encoder's
-#: resolution; the hoist steps (sway std ~4 mrad) would fit noise.
-MIN_SWAY_SD = 0.01
+#: A recording takes part in the sway fit only if its trolley travels: the sway the fit explains
+#: is the response to trolley motion; the hoist steps barely swing (std ~5 mrad) and hoist
+#: trial 1 has a sensor fault that holds the sway at +0.12 rad for 5 s.
+MIN_TROLLEY_TRAVEL = 0.05
+
+
+def moves_trolley(rec: Recording) -> bool:
+    return float(np.ptp(rec.channels["trolley_position"])) > MIN_TROLLEY_TRAVEL
 
 
 def calibrate(recs: list[Recording], cfg: CraneConfig, progress=None) -> dict:
     given = recs
-    recs = [r for r in recs if np.std(r.channels["sway_angle"]) > MIN_SWAY_SD]
+    recs = [r for r in recs if moves_trolley(r)]
     if not recs:
-        raise UserError(f"{given[0].label}: no recording swings (sway std > {MIN_SWAY_SD} rad); "
-                        "give a trolley move for the kinematic stage, or pass --stage drive")
+        raise UserError(f"{given[0].label}: column 'trolley_position' moves less than "
+                        f"{MIN_TROLLEY_TRAVEL} m in every recording; the kinematic stage needs "
+                        "a trolley move (or pass --stage drive)")
 
     def residual(p: np.ndarray) -> np.ndarray:
         params = RigParams(**dict(zip(KINEMATIC_FIT, (float(v) for v in p))))

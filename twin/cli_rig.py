@@ -113,8 +113,8 @@ def _recordings_of(path: Path, sheet: str | None):
 def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage) -> None:
     """Fit the twin to recordings by least squares: sway damping and rope-length offset
     (kinematic replay), then the drive constants (command replay)."""
+    from twin.calibrate import calibrate_drive, moves_trolley, save_params
     from twin.calibrate import calibrate as run_calibration
-    from twin.calibrate import calibrate_drive, save_params
     from twin.recording import load_recordings
     from twin.replay import RigParams
 
@@ -122,11 +122,14 @@ def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage)
         raise UserError(f"{output}: exists; pass --overwrite or choose another -o")
     cfg = config_mod.preset(rig)
     recs = [rec for path in recordings for rec in _recordings_of(path, sheet)]
-    if stage == "drive":
+    swinging = [r for r in recs if moves_trolley(r)]
+    if stage == "drive" or (stage == "all" and not swinging):
+        if stage == "all":
+            click.echo("no recording moves the trolley: kinematic stage skipped, sway "
+                       "parameters left at 0", err=True)
         result = {"sway_damping": 0.0, "sway_damping_sd": math.nan, "length_offset": 0.0,
                   "length_offset_sd": math.nan, "sway_sensor_lag": 0.0,
-                  "sway_sensor_lag_sd": math.nan,
-                  "rms_before_rad": math.nan,
+                  "sway_sensor_lag_sd": math.nan, "rms_before_rad": math.nan,
                   "rms_after_rad": math.nan, "recordings": [r.label for r in recs]}
     else:
         result = run_calibration(recs, cfg, progress=lambda p: click.echo(

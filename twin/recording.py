@@ -108,12 +108,50 @@ def _repair(rec: Recording) -> Recording:
             if (~finite).any():
                 what.append(f"{int((~finite).sum())} gap(s)")
             rec.repairs.append(f"column {name}: {' and '.join(what)} interpolated")
+    _repair_rates(rec, t)
     rec.t = t - t[0]
     missing = [c for c in REQUIRED if c not in rec.channels]
     if missing:
         raise UserError(f"{rec.label}: column '{missing[0]}' has no data; a recording needs "
                         f"{', '.join(REQUIRED)}")
     return rec
+
+
+#: Fastest physically possible change of a channel (per s): a 0.4 m pendulum swinging through
+#: 1.2 rad passes the bottom at 5 rad/s; the hoist pays out at 0.3 m/s, the trolley runs 0.6 m/s.
+MAX_RATE = {"sway_angle": 10.0, "rope_length": 2.0, "trolley_position": 3.0}
+#: Impossible jumps closer than this belong to one sensor fault [s].
+FAULT_GAP = 0.5
+
+
+def _repair_rates(rec: Recording, t: np.ndarray) -> None:
+    """Interpolate over spans where a channel jumps faster than it physically can (a sensor
+    fault, e.g. hoist-step trial 1 at 4.7-5.8 s: rope and sway stepping 0.06 m and 0.16 rad every
+    10 ms while nothing moves), and report each span."""
+    for name, limit in MAX_RATE.items():
+        v = rec.channels.get(name)
+        if v is None or len(v) < 3:
+            continue
+        # near-duplicate timestamps (0.1 ms) would make any step look fast: 5 ms floor
+        rate = np.abs(np.diff(v)) / np.maximum(np.diff(t), 0.005)
+        bad = np.flatnonzero(rate > limit) + 1
+        if not len(bad):
+            continue
+        spans, start, last = [], bad[0], bad[0]
+        for k in bad[1:]:
+            if t[k] - t[last] > FAULT_GAP:
+                spans.append((start, last))
+                start = k
+            last = k
+        spans.append((start, last))
+        keep = np.ones(len(v), dtype=bool)
+        for a, b in spans:
+            keep[a - 1:b + 1] = False  # from the last good sample's successor to the last jump
+        keep[0] = keep[-1] = True
+        rec.channels[name] = np.interp(t, t[keep], v[keep])
+        where = ", ".join(f"{t[a] - t[0]:.2f}-{t[b] - t[0]:.2f} s" for a, b in spans)
+        rec.repairs.append(f"column {name}: changes faster than {limit:g}/s (sensor fault) at "
+                           f"{where}: interpolated over")
 
 
 #: Above this a "voltage" is not one: the rig's driver rail is 13.3 V.
