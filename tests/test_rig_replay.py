@@ -96,3 +96,11 @@ def test_bad_params_file_is_one_line(tmp_path, capsys):
     assert main(["replay", str(bad.with_name("none.xlsx")), "--params", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert "drive.force_per_vol' is unknown" in err and "\n" not in err
+
+
+@needs_rig
+def test_a_rig_that_cannot_reach_the_recording_is_refused(capsys):
+    assert main(["replay", str(STEPS), "--sheet", "Sheet1", "--rig", "paper"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "[Sheet1]: column 'trolley_position'" in err and "rig 'paper' travel" in err
+    assert "\n" not in err

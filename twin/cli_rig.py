@@ -115,7 +115,6 @@ def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage)
     (kinematic replay), then the drive constants (command replay)."""
     from twin.calibrate import calibrate_drive, moves_trolley, save_params
     from twin.calibrate import calibrate as run_calibration
-    from twin.recording import load_recordings
     from twin.replay import RigParams
 
     if output.exists() and not overwrite:

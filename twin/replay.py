@@ -88,9 +88,28 @@ class RigParams:
     drive: DriveParams = DriveParams()
 
 
+def check_rig(rec: Recording, cfg: CraneConfig, params: RigParams = RigParams()) -> None:
+    """The rig must reach what the recording did: its travel and rope ranges cover the
+    recorded trolley positions and rope lengths (in twin coordinates)."""
+    from twin.model import travel_range
+
+    lo, hi = travel_range(cfg)
+    x = rec.channels["trolley_position"] + X_OFFSET
+    length = rec.channels["rope_length"] + params.length_offset
+    for column, values, (a, b), unit in (
+            ("trolley_position", x, (lo, hi), "travel"),
+            ("rope_length", length, (cfg.limits.rope_min, cfg.limits.rope_max), "rope range")):
+        if values.min() < a - 1e-9 or values.max() > b + 1e-9:
+            raise UserError(
+                f"{rec.label}: column '{column}' runs {values.min():.3f}-{values.max():.3f} m in "
+                f"twin coordinates, outside rig '{cfg.name}' {unit} {a:.3f}-{b:.3f} m; pass the "
+                "--rig the recording was made on (lab-gantry-2d for ../shared/rig-recordings)")
+
+
 def _start(rec: Recording, cfg: CraneConfig, t_range, params: RigParams):
     """Control grid, recorded (x, l, theta_x) on it in twin coordinates, and a physics placed
     at the recorded state of the first instant."""
+    check_rig(rec, cfg, params)
     t_all = rec.t
     lo, hi = t_range or (float(t_all[0]), float(t_all[-1]))
     grid = np.arange(lo, hi, cfg.sim.control_period)
