@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 OUT    ?= out
 export MUJOCO_GL ?= egl
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench bench-sweep clean
 
 setup: $(VENV)/.installed
 
@@ -27,6 +27,9 @@ test: setup
 
 bench: setup
 	$(BIN)/python scripts/bench.py
+
+bench-sweep: setup
+	$(BIN)/python scripts/bench_sweep.py -o $(OUT)/bench_sweep.json
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -168,3 +168,12 @@ def test_bad_sweep_input_is_one_line(tmp_path, capsys):
     assert sweep(tmp_path / "file") == 2
     err = capsys.readouterr().err
     assert "is a file" in err and err.count("\n") == 1
+
+
+def test_a_ray_worker_that_dies_is_a_failed_row(tmp_path, monkeypatch):
+    pytest.importorskip("ray")
+    monkeypatch.setenv(FAULT_ENV, "crash:1")  # before ray.init: its workers inherit it
+    assert sweep(tmp_path / "r", "--workers", "2", backend="ray", samples=3) == 0
+    r = rows(tmp_path / "r")
+    assert [x["status"] for x in r] == ["ok", "failed", "ok"]
+    assert "WorkerCrashedError" in r[1]["error"]
