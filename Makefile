@@ -29,7 +29,7 @@ bench: setup
 	$(BIN)/python scripts/bench.py
 
 bench-sweep: setup
-	$(BIN)/python scripts/bench_sweep.py -o $(OUT)/bench_sweep.json
+	mkdir -p $(OUT) && $(BIN)/python scripts/bench_sweep.py -o $(OUT)/bench_sweep.json
 
 clean:
 	rm -rf $(OUT) .pytest_cache
