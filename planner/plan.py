@@ -89,6 +89,23 @@ def _simplify(knots: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+def shortcut(space: CSpace, points: list[np.ndarray]) -> list[np.ndarray]:
+    """String-pull a lattice path: from each kept knot jump to the farthest later knot the
+    straight segment to which is clear in the C-space (exact slab test). A greedy search hops
+    over stacks one by one; this turns the hops into single climbs and descents. Ground-standing
+    stacks keep the axis-separated legs of each new combined segment clear as well (above a
+    free point everything is free)."""
+    pts = np.asarray(points, dtype=float)
+    out, i = [pts[0]], 0
+    while i < len(pts) - 1:
+        later = pts[i + 1:]
+        clear = space.segments_clear(np.repeat(pts[i][None], len(later), axis=0), later)
+        clear[0] = True  # the lattice edge itself is clear by construction
+        i = i + 1 + int(np.flatnonzero(clear)[-1])
+        out.append(pts[i])
+    return out
+
+
 def section_names(knots: np.ndarray) -> list[str]:
     """Fig. 2's label of each segment: AB hoist up, BC combined up, CD traverse, DE combined
     down, EF lower."""
@@ -139,7 +156,9 @@ def plan_move(yard: Yard, source: tuple, destination: tuple, algorithm: str = "b
     if not result.found:
         raise YardError(f"destination slot {db},{dr}: unreachable from {sb},{sr} at the crane's "
                         "hoist height; raise reach.z_max or clear a way")
-    knots = _simplify([start] + [space.point(n) for n in result.nodes] + [goal])
+    # both algorithms are string-pulled alike, so their comparison stays like for like
+    lattice = shortcut(space, [space.point(n) for n in result.nodes])
+    knots = _simplify([start] + lattice + [goal])
     return Plan([k.tolist() for k in knots], algorithm, result.expanded, carried,
                 (sb, sr, src_tier), (db, dr, dst_tier),
                 tuple(weights) if algorithm == "best-first" else None,
