@@ -44,8 +44,9 @@ def sweep(names, samples, seed, backend, workers, address, duration, output, res
         rows = run_sweep(output, spec, BACKENDS[backend], resume=resume, overwrite=overwrite,
                          workers=workers, address=address)
     except KeyboardInterrupt:
-        raise UserError(f"{output}: interrupted; finished rows are kept in episodes.csv, "
-                        "rerun with --resume to finish") from None
+        click.echo(f"cranetwin: interrupted: finished rows are kept in {output / 'episodes.csv'}; "
+                   "rerun with --resume to finish", err=True)
+        raise click.exceptions.Exit(130) from None
     failed = sum(r["status"] != "ok" for r in rows)
     click.echo(f"{len(rows)} episodes ({failed} failed) -> {output / 'episodes.csv'}")
     if not no_report:
