@@ -319,7 +319,10 @@ for _command in (import_cmd, replay, calibrate, sweep):
 def main(argv: list[str] | None = None) -> int:
     """Entry point: turns user errors into one line and exit code 2."""
     try:
-        cli.main(args=argv, prog_name="cranetwin", standalone_mode=False)
+        # without standalone mode click returns (not raises) a command's Exit code
+        code = cli.main(args=argv, prog_name="cranetwin", standalone_mode=False)
+        if isinstance(code, int) and code:
+            return code
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except click.ClickException as exc:
