@@ -109,11 +109,11 @@ def _recordings_of(path: Path, sheet: str | None):
               help="cap on replays the trolley drive fit may run")
 @click.option("--stage", default="all", show_default=True,
               type=click.Choice(["all", "kinematic", "drive"]),
-              help="kinematic: sway damping and rope offset; drive: the motor constants")
+              help="kinematic: sway damping, rope offset, sway-sensor lag; drive: the motors")
 def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage) -> None:
-    """Fit the twin to recordings by least squares: sway damping and rope-length offset
-    (kinematic replay), then the drive constants (command replay)."""
-    from twin.calibrate import calibrate_drive, moves_trolley, save_params
+    """Fit the twin to recordings by least squares: sway damping, rope-length offset and the
+    sway sensor's lag (kinematic replay), then the drive constants (command replay)."""
+    from twin.calibrate import KINEMATIC_FIT, calibrate_drive, moves_trolley, save_params
     from twin.calibrate import calibrate as run_calibration
     from twin.replay import RigParams
 
@@ -126,10 +126,9 @@ def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage)
         if stage == "all":
             click.echo("no recording moves the trolley: kinematic stage skipped, sway "
                        "parameters left at 0", err=True)
-        result = {"sway_damping": 0.0, "sway_damping_sd": math.nan, "length_offset": 0.0,
-                  "length_offset_sd": math.nan, "sway_sensor_lag": 0.0,
-                  "sway_sensor_lag_sd": math.nan, "rms_before_rad": math.nan,
-                  "rms_after_rad": math.nan, "recordings": [r.label for r in recs]}
+        result = {"rms_before_rad": math.nan, "rms_after_rad": math.nan,
+                  "recordings": [r.label for r in recs],
+                  **{k: 0.0 for k in KINEMATIC_FIT}, **{f"{k}_sd": math.nan for k in KINEMATIC_FIT}}
     else:
         result = run_calibration(recs, cfg, progress=lambda p: click.echo(
             f"  damping {p.sway_damping:.4f} N m s/rad, offset {p.length_offset:+.4f} m, "
@@ -143,9 +142,8 @@ def calibrate(recordings, rig, sheet, output, overwrite, max_evaluations, stage)
                    f"RMS {result['rms_before_rad']:.4f} -> {result['rms_after_rad']:.4f} rad")
     if stage != "kinematic":
         steps = iter(range(1, 10**6))
-        fit = calibrate_drive(recs, cfg, RigParams(result["sway_damping"],
-                                                   result["length_offset"],
-                                                   result["sway_sensor_lag"]), max_evaluations,
+        kinematic = RigParams(**{k: result[k] for k in KINEMATIC_FIT})
+        fit = calibrate_drive(recs, cfg, kinematic, max_evaluations,
                               progress=lambda axis, d: click.echo(
                                   f"  drive fit {axis} evaluation {next(steps)}", err=True))
         result["drive"], result["drive_fit"] = fit.pop("drive"), fit
