@@ -2,8 +2,8 @@
 
 Fitted, kinematic stage: the sway's hinge damping, a rope-length offset and the sway sensor's
 lag -- what the kinematic replay shows to be wrong (the recorded swing decays, is shorter than
-the twin's, and trails and undershoots it at each start and stop of the trolley). Both enter
-the kinematic replay; the residual is the sway error over every given recording, sampled at the
+the twin's, and trails and undershoots it at each start and stop of the trolley). All three
+enter the kinematic replay; the residual is the sway error over every given recording, sampled at the
 control rate. Uncertainty: one standard deviation from the Gauss-Newton covariance
 (J^T J)^-1 s^2 at the optimum.
 """
@@ -11,16 +11,17 @@ control rate. Uncertainty: one standard deviation from the Gauss-Newton covarian
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from twin.config import CraneConfig
+from twin.drive import measured_volts_per_count, rope_length_from_voltage
 from twin.errors import UserError
 from twin.recording import Recording
-from twin.drive import measured_volts_per_count
-from twin.replay import RigParams, kinematic_replay, nrmse
+from twin.replay import RigParams, command_replay, drive_inputs, kinematic_replay
 
 KINEMATIC_FIT = ("sway_damping", "length_offset", "sway_sensor_lag")
 BOUNDS = ([0.0, -0.15, 0.0], [0.3, 0.15, 1.0])
@@ -122,15 +123,6 @@ def load_params(path: Path | None, rig: str) -> RigParams:
     return RigParams(**kin, drive=DriveParams(**values))
 
 
-def unseen_nrmse(recs: list[Recording], cfg: CraneConfig, params: RigParams) -> list[float]:
-    """Whole-recording sway NRMSE of each recording under ``params``."""
-    out = []
-    for rec in recs:
-        r = kinematic_replay(rec, cfg, params=params)
-        out.append(nrmse(r["sim"][:, 2], r["recorded"][:, 2]))
-    return out
-
-
 # --- drive constants (command replay) -------------------------------------------------------
 
 #: Fitted trolley drive constants, their bounds and scales (log-space fit: all are positive and
@@ -167,11 +159,6 @@ def calibrate_drive(recs: list[Recording], cfg: CraneConfig, params: RigParams,
                     max_evaluations: int = 100, progress=None) -> dict:
     """Least squares on trolley position of the command replay (trolley constants) and on the
     rope length of the hoist drive (hoist constants), each over the recordings that move it."""
-    from dataclasses import replace
-
-    from twin.drive import rope_length_from_voltage
-    from twin.replay import command_replay, drive_inputs
-
     drive = params.drive
     for axis, name in (("trolley", "volts_per_count"), ("hoist", "hoist_volts_per_count")):
         k = fit_volts_per_count(recs, axis)
@@ -179,7 +166,7 @@ def calibrate_drive(recs: list[Recording], cfg: CraneConfig, params: RigParams,
             drive = replace(drive, **{name: k})
     result: dict = {"volts_per_count": drive.volts_per_count,
                     "hoist_volts_per_count": drive.hoist_volts_per_count}
-    trolley = [r for r in recs if np.ptp(r.channels["trolley_position"]) > 0.05
+    trolley = [r for r in recs if moves_trolley(r)
                and ("pwm_trolley" in r.channels or "trolley_voltage" in r.channels)]
     if trolley:
         def residual(z: np.ndarray) -> np.ndarray:

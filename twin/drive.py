@@ -74,7 +74,8 @@ def measured_volts_per_count(pwm: np.ndarray, volts: np.ndarray) -> float | None
     """Median V / PWM over samples where the motor is on and its voltage settled (the logged
     voltage lags the PWM by about 0.25 s, so edges are left out); None with too few samples.
     Per recording it is that trial's supply: Sheet1_1 of the trolley steps ran at 2.4 % more
-    volts per count than Sheet1, which at 85 % Coulomb load is 17 % more speed."""
+    volts per count than Sheet1, which with Coulomb friction at about 80 % of the drive force
+    is 17 % more speed."""
     pwm, volts = np.asarray(pwm, dtype=float), np.asarray(volts, dtype=float)
     on = (np.abs(pwm) > 100) & (np.abs(volts) > 5.0) & (np.sign(pwm) == np.sign(volts))
     return float(np.median(volts[on] / pwm[on])) if on.sum() > 50 else None
@@ -112,14 +113,6 @@ def rope_length_from_voltage(t: np.ndarray, volts: np.ndarray, l0: float,
     speed = p.rope_speed_per_volt * dead_banded(v_avg, p.hoist_dead_band)
     length = float(l0) + np.concatenate([[0.0], np.cumsum(np.diff(t) * speed[1:])])
     return length, speed
-
-
-def implied_motor_constants(p: DriveParams, resistance: float, pulley_radius: float) -> dict:
-    """k_t [N m/A] and back-EMF k_e [V s/rad] implied by the fitted drive, given the measured
-    R [ohm] and r [m]; if all of drive_damping were back-EMF, k_e = drive_damping r / force_per_volt."""
-    k_t = p.force_per_volt * resistance * pulley_radius
-    k_e = p.drive_damping * pulley_radius / p.force_per_volt
-    return {"torque_constant": k_t, "back_emf_constant_upper": k_e}
 
 
 def from_rig_parameters(path) -> DriveParams:

@@ -4,8 +4,9 @@ Kinematic mode: the twin's trolley and hoist are servoed along the recorded trol
 rope length (stiff PD plus the recorded acceleration as feed-forward); the physics makes the sway,
 which is compared with the recorded one. Command mode: the recorded motor commands drive the
 twin through the drive model of :mod:`twin.drive` (the trolley is then a free body pushed by its
-motor, with stick-slip friction), and all three channels are compared. Measures per channel: NRMSE (RMS error over the recorded
-signal's standard deviation), correlation, and for the sway the error of the dominant period.
+motor, with stick-slip friction), and all three channels are compared. Measures per channel:
+NRMSE (RMS error over the recorded signal's standard deviation), correlation, and for the sway
+the error of the dominant period.
 
 Mapping (rig -> twin): x = trolley_position + X_OFFSET (the rig's zero sits at its end stop),
 l = cable_length, theta_x = RIG_SWAY_SIGN * sway_angle; y and theta_y are not recorded.

@@ -14,7 +14,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -44,8 +44,6 @@ class NominalController:
         self.inner = inner
 
     def reset(self, observation, plant) -> None:
-        from dataclasses import replace
-
         scale = NOMINAL_MASS / plant.m
         self.inner.reset(observation, replace(plant, m=NOMINAL_MASS,
                                               load_inertia=plant.load_inertia * scale))
@@ -197,7 +195,8 @@ class Progress:
 
     def __init__(self, total: int, done: int = 0, stream=sys.stderr):
         self.total, self.done, self.start_done = total, done, done
-        self.t0, self.stream, self.tty = time.monotonic(), stream, stream.isatty()
+        self.t0, self.stream = time.monotonic(), stream
+        self.tty = stream is not None and stream.isatty()
         self._last_decile = -1
 
     def step(self, n: int = 1) -> None:
@@ -205,6 +204,8 @@ class Progress:
         rate = (self.done - self.start_done) / max(time.monotonic() - self.t0, 1e-9)
         left = (self.total - self.done) / rate if rate > 0 else math.inf
         eta = "?" if not math.isfinite(left) else f"{int(left // 60)}m{int(left % 60):02d}s"
+        if self.stream is None:
+            return
         frac = self.done / max(self.total, 1)
         line = (f"[{'#' * int(30 * frac):<30}] {self.done}/{self.total} episodes, "
                 f"{rate:.2f}/s, ETA {eta}")
@@ -276,7 +277,7 @@ def run_sweep(out: Path, spec: SweepSpec, backend: Callable[..., Iterable[dict]]
     manifest.write_text(json.dumps(merged, indent=2) + "\n")
     writer = TableWriter(out / TABLE, fresh=not resume)
     bar = Progress(len(spec.tasks()), len(spec.tasks()) - len(pending),
-                   stream=sys.stderr if progress else open(os.devnull, "w"))
+                   stream=sys.stderr if progress else None)
     try:
         for row in backend(pending, **backend_kwargs):
             writer.write(row)
