@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 import controllers
+from twin.errors import DivergenceError
 from twin.runner import run_episode
 from twin.scenarios import sample
 from twin.sweep import NominalController
@@ -50,7 +51,7 @@ def log_worst(rows: list[dict], out: Path, duration: float) -> list[Path]:
         try:
             run_episode("scenario_transfer", controller, sc.config(), sc.episode_seed, path,
                         overwrite=True, task_kwargs={**sc.task_kwargs(), "time_limit": duration})
-        except Exception:  # noqa: BLE001 -- a diverging worst case keeps its log, marked diverged
+        except DivergenceError:  # the worst case that diverged keeps its log, marked diverged
             pass
         paths.append(path)
     return paths
